@@ -1,0 +1,246 @@
+//! Service names, QoS, and the helpers that open every service the same way
+//! in every process. Nothing outside this file spells a service name or a
+//! QoS number.
+//!
+//! Each publish-subscribe service has a paired event service of the same name:
+//! iceoryx2 pub/sub has no wake-up of its own, so the sender notifies after
+//! sending and the receiver blocks in a `WaitSet` on the listener (no busy loop:
+//! five processes share two cores).
+
+use crate::correction::{Correction, CorrectionHeader};
+use crate::plot::{Plot, PlotBatchHeader};
+use crate::radar::MAX_RADARS;
+use crate::target::{Target, TargetHeader};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+/// Plots of every radar, slices of [`Plot`] under a [`PlotBatchHeader`].
+pub const PLOTS_SERVICE: &str = "boresight/plots";
+/// The calibrator's correction table, slices of [`Correction`] under a [`CorrectionHeader`].
+pub const CORRECTIONS_SERVICE: &str = "boresight/corrections";
+/// The integrator's track updates, slices of [`Target`] under a [`TargetHeader`].
+pub const TARGETS_SERVICE: &str = "boresight/targets";
+
+/// QoS of the services. A service is created by whichever process comes first
+/// with these values; openers require at least them.
+pub mod qos {
+    use super::MAX_RADARS;
+    /// One publisher per radar, plus a spare for tools (replay, tests).
+    pub const PLOTS_MAX_PUBLISHERS: usize = MAX_RADARS + 2;
+    /// Calibrator, integrator, and room for tools (recorders, benchmarks).
+    pub const MAX_SUBSCRIBERS: usize = 8;
+    /// Processes that may hold a service open at once.
+    pub const MAX_NODES: usize = MAX_RADARS + 12;
+    /// Batches a plot subscriber can hold before the publisher waits (back-pressure).
+    pub const PLOTS_SUBSCRIBER_BUFFER: usize = 512;
+    /// Samples a publisher may loan at once (in flight, not yet sent).
+    pub const PLOTS_MAX_LOANED: usize = 4;
+    /// First slice size a plot publisher allocates; slices grow by powers of two.
+    pub const PLOTS_INITIAL_SLICE_LEN: usize = 64;
+    /// Correction tables: late joiners get the current table at once.
+    pub const CORRECTIONS_HISTORY: usize = 1;
+    pub const CORRECTIONS_SUBSCRIBER_BUFFER: usize = 16;
+    /// Target batches a subscriber can hold before the integrator waits.
+    pub const TARGETS_SUBSCRIBER_BUFFER: usize = 512;
+    pub const TARGETS_INITIAL_SLICE_LEN: usize = 64;
+    pub const TARGETS_MAX_PUBLISHERS: usize = 2;
+    pub const CORRECTIONS_MAX_PUBLISHERS: usize = 2;
+}
+
+/// Errors of opening services or ports, with the iceoryx2 cause as text.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error("invalid iceoryx2 prefix {0:?} (letters, digits, '_' or '-', at most 32 bytes)")]
+    BadPrefix(String),
+    #[error("cannot create iceoryx2 node {name}: {cause}")]
+    Node { name: String, cause: String },
+    #[error("cannot open service {service}: {cause}")]
+    Service { service: &'static str, cause: String },
+    #[error("cannot create a port on {service}: {cause}")]
+    Port { service: &'static str, cause: String },
+}
+
+pub type PlotPublisher = Publisher<ipc::Service, [Plot], PlotBatchHeader>;
+pub type PlotSubscriber = Subscriber<ipc::Service, [Plot], PlotBatchHeader>;
+pub type CorrectionPublisher = Publisher<ipc::Service, [Correction], CorrectionHeader>;
+pub type CorrectionSubscriber = Subscriber<ipc::Service, [Correction], CorrectionHeader>;
+pub type TargetPublisher = Publisher<ipc::Service, [Target], TargetHeader>;
+pub type TargetSubscriber = Subscriber<ipc::Service, [Target], TargetHeader>;
+pub type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
+pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+
+/// A process's iceoryx2 node and the boresight services, opened the same way
+/// everywhere. Every process of one deployment uses the same `prefix`, so
+/// several deployments (or tests) on one host never see each other.
+pub struct Services {
+    pub node: Node<ipc::Service>,
+    pub plots: publish_subscribe::PortFactory<ipc::Service, [Plot], PlotBatchHeader>,
+    pub plots_event: event::PortFactory<ipc::Service>,
+    pub corrections: publish_subscribe::PortFactory<ipc::Service, [Correction], CorrectionHeader>,
+    pub corrections_event: event::PortFactory<ipc::Service>,
+    pub targets: publish_subscribe::PortFactory<ipc::Service, [Target], TargetHeader>,
+    pub targets_event: event::PortFactory<ipc::Service>,
+}
+
+/// The iceoryx2 configuration of a deployment: the global config with our prefix.
+pub fn config_with_prefix(prefix: &str) -> Result<Config, ServiceError> {
+    let ok = !prefix.is_empty()
+        && prefix.len() <= 32
+        && prefix.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    if !ok {
+        return Err(ServiceError::BadPrefix(prefix.to_string()));
+    }
+    let mut cfg = Config::global_config().clone();
+    cfg.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|_| ServiceError::BadPrefix(prefix.to_string()))?;
+    Ok(cfg)
+}
+
+fn service_name(name: &'static str) -> Result<ServiceName, ServiceError> {
+    ServiceName::new(name).map_err(|e| ServiceError::Service { service: name, cause: format!("{e:?}") })
+}
+
+fn open_event(
+    node: &Node<ipc::Service>,
+    name: &'static str,
+) -> Result<event::PortFactory<ipc::Service>, ServiceError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_nodes(qos::MAX_NODES)
+        .max_notifiers(qos::MAX_NODES)
+        .max_listeners(qos::MAX_NODES)
+        .open_or_create()
+        .map_err(|e| ServiceError::Service { service: name, cause: format!("{e:?}") })
+}
+
+impl Services {
+    /// Creates the node `node_name` under `prefix` and opens (or creates) all services.
+    pub fn open(prefix: &str, node_name: &str) -> Result<Self, ServiceError> {
+        let cfg = config_with_prefix(prefix)?;
+        let name = NodeName::new(node_name)
+            .map_err(|e| ServiceError::Node { name: node_name.to_string(), cause: format!("{e:?}") })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&cfg)
+            // The roles end their loops on SIGINT/SIGTERM themselves (node.wait / WaitSet).
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(|e| ServiceError::Node { name: node_name.to_string(), cause: format!("{e:?}") })?;
+        // A crashed process of an earlier run may have left resources; reclaim them.
+        let _ = node.try_cleanup_dead_nodes();
+
+        let plots = node
+            .service_builder(&service_name(PLOTS_SERVICE)?)
+            .publish_subscribe::<[Plot]>()
+            .user_header::<PlotBatchHeader>()
+            .max_publishers(qos::PLOTS_MAX_PUBLISHERS)
+            .max_subscribers(qos::MAX_SUBSCRIBERS)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(qos::PLOTS_SUBSCRIBER_BUFFER)
+            // No overwriting: a full subscriber makes the publisher wait (zero loss).
+            .enable_safe_overflow(false)
+            .open_or_create()
+            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{e:?}") })?;
+        let corrections = node
+            .service_builder(&service_name(CORRECTIONS_SERVICE)?)
+            .publish_subscribe::<[Correction]>()
+            .user_header::<CorrectionHeader>()
+            .max_publishers(qos::CORRECTIONS_MAX_PUBLISHERS)
+            .max_subscribers(qos::MAX_SUBSCRIBERS + MAX_RADARS)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(qos::CORRECTIONS_HISTORY)
+            .subscriber_max_buffer_size(qos::CORRECTIONS_SUBSCRIBER_BUFFER)
+            // Only the newest table matters: a slow reader may lose old tables.
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| ServiceError::Service { service: CORRECTIONS_SERVICE, cause: format!("{e:?}") })?;
+        let targets = node
+            .service_builder(&service_name(TARGETS_SERVICE)?)
+            .publish_subscribe::<[Target]>()
+            .user_header::<TargetHeader>()
+            .max_publishers(qos::TARGETS_MAX_PUBLISHERS)
+            .max_subscribers(qos::MAX_SUBSCRIBERS)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(qos::TARGETS_SUBSCRIBER_BUFFER)
+            .enable_safe_overflow(false)
+            .open_or_create()
+            .map_err(|e| ServiceError::Service { service: TARGETS_SERVICE, cause: format!("{e:?}") })?;
+        Ok(Self {
+            plots_event: open_event(&node, PLOTS_SERVICE)?,
+            corrections_event: open_event(&node, CORRECTIONS_SERVICE)?,
+            targets_event: open_event(&node, TARGETS_SERVICE)?,
+            node,
+            plots,
+            corrections,
+            targets,
+        })
+    }
+
+    /// A plot publisher that waits (never drops) when a subscriber is full.
+    pub fn plot_publisher(&self) -> Result<PlotPublisher, ServiceError> {
+        self.plots
+            .publisher_builder()
+            .initial_max_slice_len(qos::PLOTS_INITIAL_SLICE_LEN)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .max_loaned_samples(qos::PLOTS_MAX_LOANED)
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .create()
+            .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("{e:?}") })
+    }
+    pub fn plot_subscriber(&self) -> Result<PlotSubscriber, ServiceError> {
+        self.plots
+            .subscriber_builder()
+            .buffer_size(qos::PLOTS_SUBSCRIBER_BUFFER)
+            .create()
+            .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("{e:?}") })
+    }
+    pub fn correction_publisher(&self) -> Result<CorrectionPublisher, ServiceError> {
+        self.corrections
+            .publisher_builder()
+            .initial_max_slice_len(MAX_RADARS)
+            .create()
+            .map_err(|e| ServiceError::Port { service: CORRECTIONS_SERVICE, cause: format!("{e:?}") })
+    }
+    pub fn correction_subscriber(&self) -> Result<CorrectionSubscriber, ServiceError> {
+        self.corrections
+            .subscriber_builder()
+            .buffer_size(qos::CORRECTIONS_SUBSCRIBER_BUFFER)
+            .create()
+            .map_err(|e| ServiceError::Port { service: CORRECTIONS_SERVICE, cause: format!("{e:?}") })
+    }
+    pub fn target_publisher(&self) -> Result<TargetPublisher, ServiceError> {
+        self.targets
+            .publisher_builder()
+            .initial_max_slice_len(qos::TARGETS_INITIAL_SLICE_LEN)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .max_loaned_samples(qos::PLOTS_MAX_LOANED)
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .create()
+            .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("{e:?}") })
+    }
+    pub fn target_subscriber(&self) -> Result<TargetSubscriber, ServiceError> {
+        self.targets
+            .subscriber_builder()
+            .buffer_size(qos::TARGETS_SUBSCRIBER_BUFFER)
+            .create()
+            .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("{e:?}") })
+    }
+    pub fn notifier(&self, ev: &event::PortFactory<ipc::Service>, service: &'static str) -> Result<Notifier, ServiceError> {
+        ev.notifier_builder()
+            .create()
+            .map_err(|e| ServiceError::Port { service, cause: format!("{e:?}") })
+    }
+    pub fn listener(&self, ev: &event::PortFactory<ipc::Service>, service: &'static str) -> Result<Listener, ServiceError> {
+        ev.listener_builder()
+            .create()
+            .map_err(|e| ServiceError::Port { service, cause: format!("{e:?}") })
+    }
+    /// Subscribers currently connected to the plots service.
+    pub fn plot_subscriber_count(&self) -> usize {
+        self.plots.dynamic_config().number_of_subscribers()
+    }
+}

@@ -1,0 +1,132 @@
+//! `Target`: one system-track update of the integrator, in the system plane
+//! (stereographic, tangent at the scenario origin).
+
+use crate::radar::MAX_RADARS;
+use iceoryx2::prelude::ZeroCopySend;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum TargetStatus {
+    Tentative = 1,
+    Confirmed = 2,
+    /// Last update of a track that is being deleted.
+    Deleted = 3,
+}
+
+impl TargetStatus {
+    pub fn from_u8(v: u8) -> Option<Self> {
+        match v {
+            1 => Some(Self::Tentative),
+            2 => Some(Self::Confirmed),
+            3 => Some(Self::Deleted),
+            _ => None,
+        }
+    }
+}
+
+/// One track update.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("boresight::Target::v1")]
+pub struct Target {
+    /// System track number, unique for the run; never 0.
+    pub track_id: u64,
+    /// Time of the state (the newest plot's measurement time), UTC ns.
+    pub time_utc_ns: i64,
+    /// `published_mono_ns` of the newest plot this update contains (end-to-end latency).
+    pub newest_plot_published_mono_ns: u64,
+    /// Truth id of the newest plot (simulations only, for the evaluator; 0 = none).
+    pub newest_plot_truth_id: u64,
+    /// Sequence number of the newest plot, with its radar id: identifies the plot.
+    pub newest_plot_sequence: u64,
+    /// Position in the system plane, metres.
+    pub x_m: f64,
+    pub y_m: f64,
+    /// Velocity in the system plane, m/s.
+    pub vx_mps: f64,
+    pub vy_mps: f64,
+    /// Upper triangle of the 4×4 state covariance of (x, y, vx, vy), row-major:
+    /// xx, xy, xvx, xvy, yy, yvx, yvy, vxvx, vxvy, vyvy (m², m²/s, m²/s²).
+    pub covariance: [f64; 10],
+    /// Altitude from the plots' flight levels, metres; NaN when none reported.
+    pub altitude_m: f64,
+    /// Plots fused into this track so far.
+    pub plot_count: u32,
+    /// Bit i set: the radar with index i (in the sorted radar set) contributed over the last scan.
+    pub radar_mask: u32,
+    /// Mode S address reported by the plots, when all agree (0 = none). Never used for association.
+    pub mode_s_address: u32,
+    pub newest_plot_radar_id: u16,
+    /// [`TargetStatus`] as u8.
+    pub status: u8,
+    pub _reserved: u8,
+}
+
+const _: () = assert!(MAX_RADARS <= 32, "radar_mask is 32 bits");
+
+impl Default for Target {
+    fn default() -> Self {
+        Self {
+            track_id: 0,
+            time_utc_ns: 0,
+            newest_plot_published_mono_ns: 0,
+            newest_plot_truth_id: 0,
+            newest_plot_sequence: 0,
+            x_m: 0.0,
+            y_m: 0.0,
+            vx_mps: 0.0,
+            vy_mps: 0.0,
+            covariance: [0.0; 10],
+            altitude_m: f64::NAN,
+            plot_count: 0,
+            radar_mask: 0,
+            mode_s_address: 0,
+            newest_plot_radar_id: 0,
+            status: TargetStatus::Tentative as u8,
+            _reserved: 0,
+        }
+    }
+}
+
+/// Header of a batch of target updates.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("boresight::TargetHeader::v1")]
+pub struct TargetHeader {
+    pub batch_sequence: u64,
+    pub published_mono_ns: u64,
+    pub count: u32,
+    /// [`TargetHeader::END_OF_STREAM`]: the integrator has processed every radar's last plot.
+    pub flags: u32,
+}
+
+impl TargetHeader {
+    pub const END_OF_STREAM: u32 = 1;
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum TargetRejection {
+    #[error("non-finite state")]
+    NonFinite,
+    #[error("track id 0 or unknown status")]
+    BadIdentity,
+}
+
+impl Target {
+    pub fn status(&self) -> Option<TargetStatus> {
+        TargetStatus::from_u8(self.status)
+    }
+    pub fn validate(&self) -> Result<(), TargetRejection> {
+        if self.track_id == 0 || self.status().is_none() {
+            return Err(TargetRejection::BadIdentity);
+        }
+        let finite = [self.x_m, self.y_m, self.vx_mps, self.vy_mps]
+            .iter()
+            .chain(self.covariance.iter())
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(TargetRejection::NonFinite);
+        }
+        Ok(())
+    }
+}
