@@ -1,1 +1,10 @@
+//! The publisher role: one process per radar, a radar front end that turns
+//! radar data into [`boresight_wire::Plot`] batches in shared memory.
+//!
+//! Sources: the built-in [`simulator`] (a scenario file's radars and traffic
+//! on the WGS-84 ellipsoid). The role's entry point is [`run::run`].
 
+pub mod run;
+pub mod simulator;
+
+pub use run::{run, PublisherConfig, PublisherError, PublisherStats};

@@ -1,0 +1,207 @@
+//! The publisher role's entry point: publishes one radar's plots in
+//! measurement-time order, paced by the scenario's `speed` (N × real time) or,
+//! with `speed = 0`, as fast as the consumers take them **without losing
+//! any**: the plots service never overwrites, a full subscriber makes `send`
+//! wait (iceoryx2 back-pressure), and the publisher waits for its expected
+//! subscribers before the first plot, because the service keeps no history.
+
+use crate::simulator::{sector_boundaries, SimulatedRadar, World};
+use boresight_scenario::{Batching, Scenario};
+use boresight_wire::services::{PlotPublisher, ServiceError, Services, PLOTS_SERVICE};
+use boresight_wire::{monotonic_ns, Plot, PlotBatchHeader, RadarId};
+use std::time::{Duration, Instant};
+
+/// What one publisher process does.
+#[derive(Debug, Clone)]
+pub struct PublisherConfig {
+    /// iceoryx2 prefix of the deployment.
+    pub prefix: String,
+    pub radar_id: RadarId,
+    pub scenario: Scenario,
+    /// Subscribers of the plots service to wait for before the first plot.
+    pub wait_subscribers: usize,
+    pub wait_timeout: Duration,
+}
+
+/// What a publisher did, for the report.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct PublisherStats {
+    pub radar_id: RadarId,
+    pub plots_published: u64,
+    pub batches: u64,
+    /// Empty batches that only carry a watermark (sector crossings).
+    pub watermarks: u64,
+    /// True when a termination signal ended the run before the source was exhausted.
+    pub terminated: bool,
+    pub wall_s: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PublisherError {
+    #[error("radar {0} is not in the scenario")]
+    UnknownRadar(RadarId),
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+    #[error("{have} of {want} plot subscribers after {waited_s:.1} s: start the calibrator and integrator first")]
+    NoSubscribers { have: usize, want: usize, waited_s: f64 },
+    #[error("sending on {PLOTS_SERVICE} failed: {0}")]
+    Send(String),
+}
+
+/// One batch to publish: its plots and the radar's watermark after it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Batch {
+    pub watermark_utc_ns: i64,
+    pub plots: Vec<Plot>,
+}
+
+/// Cuts a radar's ordered plots into batches: with [`Batching::Plot`] one
+/// batch per plot plus an empty watermark batch at every sector boundary; with
+/// [`Batching::Sector`] one batch per antenna sector. Every batch's watermark
+/// is a time no later plot precedes.
+pub fn batches(plots: &[Plot], boundaries_utc_ns: &[i64], batching: Batching) -> Vec<Batch> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    for &b in boundaries_utc_ns {
+        let start = i;
+        while i < plots.len() && plots[i].measured_utc_ns <= b {
+            i += 1;
+        }
+        match batching {
+            Batching::Plot => {
+                out.extend(plots[start..i].iter().map(|p| Batch { watermark_utc_ns: p.measured_utc_ns, plots: vec![*p] }));
+                out.push(Batch { watermark_utc_ns: b, plots: Vec::new() });
+            }
+            Batching::Sector => out.push(Batch { watermark_utc_ns: b, plots: plots[start..i].to_vec() }),
+        }
+    }
+    // Plots after the last boundary (none in practice: the last boundary is near the end).
+    for p in &plots[i..] {
+        out.push(Batch { watermark_utc_ns: p.measured_utc_ns, plots: vec![*p] });
+    }
+    out
+}
+
+/// Builds the simulated radar's batches for a scenario.
+pub fn simulated_batches(scenario: &Scenario, radar_id: RadarId) -> Result<Vec<Batch>, PublisherError> {
+    let spec = scenario.radar(radar_id).ok_or(PublisherError::UnknownRadar(radar_id))?;
+    let world = World::from_scenario(scenario);
+    let plots = SimulatedRadar::new(spec).plots(&world, scenario.seed);
+    let boundaries = sector_boundaries(spec, scenario.sectors_per_scan, scenario.start_utc_ns, scenario.duration_s);
+    Ok(batches(&plots, &boundaries, scenario.batching))
+}
+
+/// Runs the publisher until its source is exhausted or SIGINT/SIGTERM.
+pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
+    let started = Instant::now();
+    let batches = simulated_batches(&cfg.scenario, cfg.radar_id)?;
+    let services = Services::open(&cfg.prefix, &format!("publisher_{}", cfg.radar_id))?;
+    let publisher = services.plot_publisher()?;
+    let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
+    let mut stats = PublisherStats { radar_id: cfg.radar_id, ..Default::default() };
+
+    // Wait for the consumers: plots sent before a subscriber exists are never seen by it.
+    let wait_start = Instant::now();
+    while services.plot_subscriber_count() < cfg.wait_subscribers {
+        if wait_start.elapsed() > cfg.wait_timeout {
+            return Err(PublisherError::NoSubscribers {
+                have: services.plot_subscriber_count(),
+                want: cfg.wait_subscribers,
+                waited_s: wait_start.elapsed().as_secs_f64(),
+            });
+        }
+        if services.node.wait(Duration::from_millis(5)).is_err() {
+            stats.terminated = true;
+            stats.wall_s = started.elapsed().as_secs_f64();
+            return Ok(stats);
+        }
+    }
+
+    let speed = cfg.scenario.speed;
+    let t0 = cfg.scenario.start_utc_ns;
+    let wall0 = Instant::now();
+    let mut last_signal_check = Instant::now();
+    for batch in &batches {
+        if speed > 0.0 {
+            // Pace: the batch leaves when the simulated time reaches its watermark.
+            let due = Duration::from_secs_f64(((batch.watermark_utc_ns - t0) as f64 * 1e-9 / speed).max(0.0));
+            let now = wall0.elapsed();
+            if due > now && services.node.wait(due - now).is_err() {
+                stats.terminated = true;
+                break;
+            }
+        } else if last_signal_check.elapsed() > Duration::from_millis(20) {
+            last_signal_check = Instant::now();
+            if services.node.wait(Duration::ZERO).is_err() {
+                stats.terminated = true;
+                break;
+            }
+        }
+        send(&publisher, &notifier, cfg.radar_id, batch.watermark_utc_ns, &batch.plots, false, &mut stats)?;
+    }
+    // The end of the stream, also after a termination request, so consumers finish cleanly.
+    let end = batches.last().map_or(t0, |b| b.watermark_utc_ns);
+    send(&publisher, &notifier, cfg.radar_id, end, &[], true, &mut stats)?;
+    stats.wall_s = started.elapsed().as_secs_f64();
+    Ok(stats)
+}
+
+/// Sends one batch and wakes the consumers.
+pub fn send(
+    publisher: &PlotPublisher,
+    notifier: &boresight_wire::services::Notifier,
+    radar_id: RadarId,
+    watermark_utc_ns: i64,
+    plots: &[Plot],
+    end_of_stream: bool,
+    stats: &mut PublisherStats,
+) -> Result<(), PublisherError> {
+    let mut sample = publisher.loan_slice_uninit(plots.len()).map_err(|e| PublisherError::Send(format!("{e:?}")))?;
+    let now = monotonic_ns();
+    stats.batches += 1;
+    stats.plots_published += plots.len() as u64;
+    if plots.is_empty() {
+        stats.watermarks += 1;
+    }
+    *sample.user_header_mut() = PlotBatchHeader {
+        watermark_utc_ns,
+        published_mono_ns: now,
+        batch_sequence: stats.batches,
+        plots_published_total: stats.plots_published,
+        radar_id,
+        flags: if end_of_stream { PlotBatchHeader::END_OF_STREAM } else { 0 },
+        plot_count: plots.len() as u32,
+    };
+    let sample = sample.write_from_fn(|i| Plot { published_mono_ns: now, ..plots[i] });
+    sample.send().map_err(|e| PublisherError::Send(format!("{e:?}")))?;
+    notifier.notify().map_err(|e| PublisherError::Send(format!("notify: {e:?}")))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(t: i64, seq: u64) -> Plot {
+        Plot { measured_utc_ns: t, sequence: seq, ..Plot::default() }
+    }
+
+    #[test]
+    fn batching_keeps_every_plot_and_honours_watermarks() {
+        let plots = [p(1, 1), p(5, 2), p(5, 3), p(12, 4), p(31, 5)];
+        let bounds = [10, 20, 30];
+        for mode in [Batching::Plot, Batching::Sector] {
+            let b = batches(&plots, &bounds, mode);
+            let flat: Vec<u64> = b.iter().flat_map(|x| x.plots.iter().map(|q| q.sequence)).collect();
+            assert_eq!(flat, vec![1, 2, 3, 4, 5], "{mode:?}");
+            // No plot of a later batch is older than an earlier batch's watermark.
+            for (i, x) in b.iter().enumerate() {
+                for y in &b[i + 1..] {
+                    assert!(y.plots.iter().all(|q| q.measured_utc_ns >= x.watermark_utc_ns), "{mode:?}");
+                }
+            }
+        }
+        assert_eq!(batches(&plots, &bounds, Batching::Sector).len(), 4);
+        assert_eq!(batches(&plots, &bounds, Batching::Plot).len(), 8);
+    }
+}
