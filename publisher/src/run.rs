@@ -9,6 +9,8 @@ use crate::simulator::{sector_boundaries, SimulatedRadar, World};
 use boresight_scenario::{Batching, Scenario};
 use boresight_wire::services::{PlotPublisher, ServiceError, Services, PLOTS_SERVICE};
 use boresight_wire::{monotonic_ns, Plot, PlotBatchHeader, RadarId};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// What one publisher process does.
@@ -24,7 +26,7 @@ pub struct PublisherConfig {
 }
 
 /// What a publisher did, for the report.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PublisherStats {
     pub radar_id: RadarId,
     pub plots_published: u64,
@@ -33,6 +35,9 @@ pub struct PublisherStats {
     pub watermarks: u64,
     /// True when a termination signal ended the run before the source was exhausted.
     pub terminated: bool,
+    /// Samples discarded for a subscriber that took nothing for
+    /// `qos::STALLED_RECEIVER_TIMEOUT` (a dead or hung consumer); 0 in a healthy run.
+    pub stalled_discards: u64,
     pub wall_s: f64,
 }
 
@@ -42,7 +47,7 @@ pub enum PublisherError {
     UnknownRadar(RadarId),
     #[error(transparent)]
     Service(#[from] ServiceError),
-    #[error("{have} of {want} plot subscribers after {waited_s:.1} s: start the calibrator and integrator first")]
+    #[error("{have} of {want} plot consumers answered after {waited_s:.1} s: start the calibrator and integrator first")]
     NoSubscribers { have: usize, want: usize, waited_s: f64 },
     #[error("sending on {PLOTS_SERVICE} failed: {0}")]
     Send(String),
@@ -96,21 +101,40 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     let started = Instant::now();
     let batches = simulated_batches(&cfg.scenario, cfg.radar_id)?;
     let services = Services::open(&cfg.prefix, &format!("publisher_{}", cfg.radar_id))?;
-    let publisher = services.plot_publisher()?;
+    let plots = services.plots(cfg.radar_id)?;
+    let stalled_discards = Arc::new(AtomicU64::new(0));
+    let publisher = services.plot_publisher(&plots, stalled_discards.clone())?;
     let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
     let mut stats = PublisherStats { radar_id: cfg.radar_id, ..Default::default() };
 
-    // Wait for the consumers: plots sent before a subscriber exists are never seen by it.
+    // Handshake (see `boresight_wire::plot::PlotsReady`): one empty batch, then wait
+    // until every expected consumer has answered that its subscriber is connected.
+    let ready_service = services.plots_ready(cfg.radar_id)?;
+    let ready = ready_service
+        .subscriber_builder()
+        .create()
+        .map_err(|e| PublisherError::Send(format!("ready subscriber: {e:?}")))?;
+    let t0 = cfg.scenario.start_utc_ns;
+    send(&publisher, &notifier, cfg.radar_id, t0, &[], false, &mut stats)?;
+    let mut answered = std::collections::BTreeSet::new();
     let wait_start = Instant::now();
-    while services.plot_subscriber_count() < cfg.wait_subscribers {
+    while answered.len() < cfg.wait_subscribers {
+        while let Ok(Some(answer)) = ready.receive() {
+            if answer.radar_id == cfg.radar_id {
+                answered.insert(answer.consumer_id);
+            }
+        }
+        if answered.len() >= cfg.wait_subscribers {
+            break;
+        }
         if wait_start.elapsed() > cfg.wait_timeout {
             return Err(PublisherError::NoSubscribers {
-                have: services.plot_subscriber_count(),
+                have: answered.len(),
                 want: cfg.wait_subscribers,
                 waited_s: wait_start.elapsed().as_secs_f64(),
             });
         }
-        if services.node.wait(Duration::from_millis(5)).is_err() {
+        if services.node.wait(Duration::from_millis(2)).is_err() {
             stats.terminated = true;
             stats.wall_s = started.elapsed().as_secs_f64();
             return Ok(stats);
@@ -118,7 +142,6 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     }
 
     let speed = cfg.scenario.speed;
-    let t0 = cfg.scenario.start_utc_ns;
     let wall0 = Instant::now();
     let mut last_signal_check = Instant::now();
     for batch in &batches {
@@ -142,6 +165,7 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     // The end of the stream, also after a termination request, so consumers finish cleanly.
     let end = batches.last().map_or(t0, |b| b.watermark_utc_ns);
     send(&publisher, &notifier, cfg.radar_id, end, &[], true, &mut stats)?;
+    stats.stalled_discards = stalled_discards.load(Ordering::Relaxed);
     stats.wall_s = started.elapsed().as_secs_f64();
     Ok(stats)
 }

@@ -19,7 +19,9 @@
 //!
 //! [`ZeroCopySend`]: iceoryx2::prelude::ZeroCopySend
 
+pub mod consumer;
 pub mod correction;
+pub mod order;
 pub mod plot;
 pub mod radar;
 pub mod services;

@@ -249,6 +249,9 @@ impl PlotOrderCheck {
             if plot.measured_utc_ns < t {
                 return Err(PlotRejection::TimeBackwards);
             }
+            if plot.sequence != seq + 1 && std::env::var_os("BORESIGHT_DEBUG_GAPS").is_some() {
+                eprintln!("gap radar {} after {} to {}", plot.radar_id, seq, plot.sequence);
+            }
             self.gaps[radar_index] += plot.sequence - seq - 1;
         } else if plot.sequence > 1 {
             self.gaps[radar_index] += plot.sequence - 1;
@@ -366,4 +369,21 @@ mod tests {
         q.flags = 0;
         assert_eq!(q.altitude_m(), None);
     }
+}
+
+/// A consumer's answer to a radar's first batch: "my subscriber is connected".
+///
+/// Why: iceoryx2 0.10 connects a subscriber to a publisher lazily (on its next
+/// `receive`), and a sample sent into a full queue whose receiver has not
+/// connected yet is discarded, back-pressure or not. So a publisher sends one
+/// empty batch, waits for this answer from every expected consumer, and only
+/// then streams at full speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("boresight::PlotsReady::v1")]
+pub struct PlotsReady {
+    /// Distinguishes consumers (random per process).
+    pub consumer_id: u64,
+    pub radar_id: RadarId,
+    pub _reserved: [u8; 6],
 }

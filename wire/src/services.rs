@@ -8,16 +8,30 @@
 //! five processes share two cores).
 
 use crate::correction::{Correction, CorrectionHeader};
-use crate::plot::{Plot, PlotBatchHeader};
-use crate::radar::MAX_RADARS;
+use crate::plot::{Plot, PlotBatchHeader, PlotsReady};
+use crate::radar::{RadarId, MAX_RADARS};
 use crate::target::{Target, TargetHeader};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use std::collections::HashSet;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 
-/// Plots of every radar, slices of [`Plot`] under a [`PlotBatchHeader`].
+/// Plots, slices of [`Plot`] under a [`PlotBatchHeader`]: one service per radar,
+/// `boresight/plots/<radar id>`, each with exactly one publisher, all sharing the
+/// wake-up event service of this name. One service per radar isolates the radars
+/// from each other, and keeps a subscriber's connection to a running radar
+/// untouched when another radar's publisher joins (with several publishers on one
+/// service, iceoryx2 0.10 was seen to lose queued samples of a running publisher
+/// while another one connected: 176 of 34,856 plots in one of six runs here).
 pub const PLOTS_SERVICE: &str = "boresight/plots";
+
+/// The plots service of one radar.
+pub fn plots_service_name(radar_id: RadarId) -> String {
+    format!("{PLOTS_SERVICE}/{radar_id}")
+}
 /// The calibrator's correction table, slices of [`Correction`] under a [`CorrectionHeader`].
 pub const CORRECTIONS_SERVICE: &str = "boresight/corrections";
 /// The integrator's track updates, slices of [`Target`] under a [`TargetHeader`].
@@ -27,8 +41,8 @@ pub const TARGETS_SERVICE: &str = "boresight/targets";
 /// with these values; openers require at least them.
 pub mod qos {
     use super::MAX_RADARS;
-    /// One publisher per radar, plus a spare for tools (replay, tests).
-    pub const PLOTS_MAX_PUBLISHERS: usize = MAX_RADARS + 2;
+    /// One publisher per radar service, plus a spare for tools (replay, tests).
+    pub const PLOTS_MAX_PUBLISHERS: usize = 2;
     /// Calibrator, integrator, and room for tools (recorders, benchmarks).
     pub const MAX_SUBSCRIBERS: usize = 8;
     /// Processes that may hold a service open at once.
@@ -46,6 +60,8 @@ pub mod qos {
     pub const TARGETS_SUBSCRIBER_BUFFER: usize = 512;
     pub const TARGETS_INITIAL_SLICE_LEN: usize = 64;
     pub const TARGETS_MAX_PUBLISHERS: usize = 2;
+    /// A subscriber whose full queue has not moved for this long is taken for dead or hung.
+    pub const STALLED_RECEIVER_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
     pub const CORRECTIONS_MAX_PUBLISHERS: usize = 2;
 }
 
@@ -62,6 +78,10 @@ pub enum ServiceError {
     Port { service: &'static str, cause: String },
 }
 
+pub type ReadyService = publish_subscribe::PortFactory<ipc::Service, PlotsReady, ()>;
+pub type ReadyPublisher = Publisher<ipc::Service, PlotsReady, ()>;
+pub type ReadySubscriber = Subscriber<ipc::Service, PlotsReady, ()>;
+pub type PlotService = publish_subscribe::PortFactory<ipc::Service, [Plot], PlotBatchHeader>;
 pub type PlotPublisher = Publisher<ipc::Service, [Plot], PlotBatchHeader>;
 pub type PlotSubscriber = Subscriber<ipc::Service, [Plot], PlotBatchHeader>;
 pub type CorrectionPublisher = Publisher<ipc::Service, [Correction], CorrectionHeader>;
@@ -76,7 +96,6 @@ pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
 /// several deployments (or tests) on one host never see each other.
 pub struct Services {
     pub node: Node<ipc::Service>,
-    pub plots: publish_subscribe::PortFactory<ipc::Service, [Plot], PlotBatchHeader>,
     pub plots_event: event::PortFactory<ipc::Service>,
     pub corrections: publish_subscribe::PortFactory<ipc::Service, [Correction], CorrectionHeader>,
     pub corrections_event: event::PortFactory<ipc::Service>,
@@ -131,19 +150,6 @@ impl Services {
         // A crashed process of an earlier run may have left resources; reclaim them.
         let _ = node.try_cleanup_dead_nodes();
 
-        let plots = node
-            .service_builder(&service_name(PLOTS_SERVICE)?)
-            .publish_subscribe::<[Plot]>()
-            .user_header::<PlotBatchHeader>()
-            .max_publishers(qos::PLOTS_MAX_PUBLISHERS)
-            .max_subscribers(qos::MAX_SUBSCRIBERS)
-            .max_nodes(qos::MAX_NODES)
-            .history_size(0)
-            .subscriber_max_buffer_size(qos::PLOTS_SUBSCRIBER_BUFFER)
-            // No overwriting: a full subscriber makes the publisher wait (zero loss).
-            .enable_safe_overflow(false)
-            .open_or_create()
-            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{e:?}") })?;
         let corrections = node
             .service_builder(&service_name(CORRECTIONS_SERVICE)?)
             .publish_subscribe::<[Correction]>()
@@ -174,25 +180,78 @@ impl Services {
             corrections_event: open_event(&node, CORRECTIONS_SERVICE)?,
             targets_event: open_event(&node, TARGETS_SERVICE)?,
             node,
-            plots,
             corrections,
             targets,
         })
     }
 
-    /// A plot publisher that waits (never drops) when a subscriber is full.
-    pub fn plot_publisher(&self) -> Result<PlotPublisher, ServiceError> {
-        self.plots
+    /// Opens (or creates) the plots service of one radar.
+    pub fn plots(&self, radar_id: RadarId) -> Result<PlotService, ServiceError> {
+        let name = plots_service_name(radar_id);
+        let service_name = ServiceName::new(&name)
+            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{name}: {e:?}") })?;
+        self.node
+            .service_builder(&service_name)
+            .publish_subscribe::<[Plot]>()
+            .user_header::<PlotBatchHeader>()
+            .max_publishers(qos::PLOTS_MAX_PUBLISHERS)
+            .max_subscribers(qos::MAX_SUBSCRIBERS)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(qos::PLOTS_SUBSCRIBER_BUFFER)
+            // No overwriting: a full subscriber makes the publisher wait (zero loss).
+            .enable_safe_overflow(false)
+            .open_or_create()
+            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{name}: {e:?}") })
+    }
+
+    /// The consumers' "connected" answers to one radar's publisher ([`PlotsReady`]).
+    pub fn plots_ready(&self, radar_id: RadarId) -> Result<ReadyService, ServiceError> {
+        let name = format!("{}/ready", plots_service_name(radar_id));
+        let service_name = ServiceName::new(&name)
+            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{name}: {e:?}") })?;
+        self.node
+            .service_builder(&service_name)
+            .publish_subscribe::<PlotsReady>()
+            .max_publishers(qos::MAX_SUBSCRIBERS + 2)
+            .max_subscribers(2)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(qos::MAX_SUBSCRIBERS * 4)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{name}: {e:?}") })
+    }
+
+    /// A plot publisher that waits (never drops) when a subscriber is full, up to
+    /// [`qos::STALLED_RECEIVER_TIMEOUT`]: a subscriber that takes nothing for that long is
+    /// taken for dead or hung, and from then on receives only what fits into its queue
+    /// (the rest is discarded for it alone and counted in `stalled_discards`), so one dead
+    /// consumer cannot stop the pipeline.
+    pub fn plot_publisher(&self, plots: &PlotService, stalled_discards: Arc<AtomicU64>) -> Result<PlotPublisher, ServiceError> {
+        let stalled: Mutex<HashSet<u128>> = Mutex::new(HashSet::new());
+        let handler = move |info: &iceoryx2::port::BackpressureInfo| {
+            let mut stalled = stalled.lock().unwrap_or_else(|e| e.into_inner());
+            if stalled.contains(&info.receiver_port_id) || info.elapsed_time > qos::STALLED_RECEIVER_TIMEOUT {
+                stalled.insert(info.receiver_port_id);
+                stalled_discards.fetch_add(1, Ordering::Relaxed);
+                iceoryx2::port::BackpressureAction::DiscardData
+            } else {
+                iceoryx2::port::BackpressureAction::Retry
+            }
+        };
+        plots
             .publisher_builder()
             .initial_max_slice_len(qos::PLOTS_INITIAL_SLICE_LEN)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .max_loaned_samples(qos::PLOTS_MAX_LOANED)
             .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(handler)
             .create()
             .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("{e:?}") })
     }
-    pub fn plot_subscriber(&self) -> Result<PlotSubscriber, ServiceError> {
-        self.plots
+    pub fn plot_subscriber(&self, plots: &PlotService) -> Result<PlotSubscriber, ServiceError> {
+        plots
             .subscriber_builder()
             .buffer_size(qos::PLOTS_SUBSCRIBER_BUFFER)
             .create()
@@ -239,8 +298,8 @@ impl Services {
             .create()
             .map_err(|e| ServiceError::Port { service, cause: format!("{e:?}") })
     }
-    /// Subscribers currently connected to the plots service.
-    pub fn plot_subscriber_count(&self) -> usize {
-        self.plots.dynamic_config().number_of_subscribers()
+    /// Subscribers currently connected to a plots service.
+    pub fn plot_subscriber_count(plots: &PlotService) -> usize {
+        plots.dynamic_config().number_of_subscribers()
     }
 }

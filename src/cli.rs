@@ -1,0 +1,141 @@
+//! Command line: parses arguments, loads the scenario, calls the role.
+
+use crate::{launcher, roles};
+use anyhow::Context;
+use boresight_scenario::Scenario;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Radar antenna alignment correction by range intersection, and multi-radar fusion,
+/// as cooperating processes over iceoryx2 shared memory.
+#[derive(Parser, Debug)]
+#[command(name = "boresight", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+struct Common {
+    /// Scenario file (TOML); the embedded default when omitted.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// iceoryx2 prefix shared by the processes of one deployment.
+    #[arg(long, env = "BORESIGHT_PREFIX", default_value = "boresight")]
+    prefix: String,
+    /// Print the result as one JSON object on standard output.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// One radar's front end: publishes its plots into shared memory.
+    Publisher {
+        #[command(flatten)]
+        common: Common,
+        /// The radar's id in the scenario.
+        #[arg(long)]
+        radar: u16,
+        /// Plot subscribers (calibrator, integrator, ...) to wait for before publishing.
+        #[arg(long, default_value_t = 1)]
+        wait_subscribers: usize,
+        /// How long to wait for them, seconds.
+        #[arg(long, default_value_t = 30.0)]
+        wait_timeout_s: f64,
+    },
+    /// Estimates every radar's alignment error from synchronized samples.
+    Calibrator {
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Applies the corrections and fuses the plots of all radars into targets.
+    Integrator {
+        #[command(flatten)]
+        common: Common,
+        /// live: each plot on arrival (lowest latency); deterministic: behind the watermarks.
+        #[arg(long, value_enum, default_value_t = roles::IntegratorMode::Live)]
+        mode: roles::IntegratorMode,
+    },
+    /// Starts one publisher per radar, the calibrator and the integrator as separate
+    /// processes, watches them, and prints the report.
+    Demo {
+        /// Scenario file (TOML); the embedded default when omitted.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Print the report as one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Stop everything and fail after this many seconds.
+        #[arg(long, default_value_t = 600.0)]
+        timeout_s: f64,
+    },
+}
+
+fn load(path: &Option<PathBuf>) -> anyhow::Result<Scenario> {
+    Ok(Scenario::load(path.as_deref())?)
+}
+
+fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string(value).context("serialising the result")?);
+    Ok(())
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("boresight: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
+    match command {
+        Command::Publisher { common, radar, wait_subscribers, wait_timeout_s } => {
+            let scenario = load(&common.scenario)?;
+            let cfg = boresight_publisher::PublisherConfig {
+                prefix: common.prefix,
+                radar_id: radar,
+                scenario,
+                wait_subscribers,
+                wait_timeout: Duration::from_secs_f64(wait_timeout_s.max(0.0)),
+            };
+            let stats = boresight_publisher::run(&cfg)?;
+            if common.json {
+                print_json(&stats)?;
+            } else {
+                eprintln!(
+                    "publisher {}: {} plots in {} batches ({} watermarks) in {:.2} s{}",
+                    stats.radar_id,
+                    stats.plots_published,
+                    stats.batches,
+                    stats.watermarks,
+                    stats.wall_s,
+                    if stats.terminated { ", terminated early" } else { "" }
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Calibrator { common } => {
+            let scenario = load(&common.scenario)?;
+            let stats = roles::run_calibrator(&common.prefix, &scenario)?;
+            roles::print_role_stats("calibrator", &stats, common.json)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Integrator { common, mode } => {
+            let scenario = load(&common.scenario)?;
+            let stats = roles::run_integrator(&common.prefix, &scenario, mode)?;
+            roles::print_role_stats("integrator", &stats, common.json)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Demo { scenario, json, timeout_s } => {
+            let loaded = load(&scenario)?;
+            launcher::demo(&loaded, scenario.as_deref(), json, Duration::from_secs_f64(timeout_s.max(1.0)))
+        }
+    }
+}

@@ -1,0 +1,321 @@
+//! The plot intake every consumer (calibrator, integrator, tools) runs: one
+//! subscriber on the plots service, woken by its event service, that
+//! validates every batch and plot (a process never trusts what another wrote
+//! into shared memory), checks each radar's order, and delivers the accepted
+//! plots either on arrival ([`Delivery::Live`]) or in global measurement-time
+//! order behind the per-radar watermarks ([`Delivery::Deterministic`]).
+
+use crate::order::WatermarkMerge;
+use crate::plot::{Plot, PlotOrderCheck, PlotRejection};
+use crate::radar::RadarSet;
+use crate::plot::PlotsReady;
+use crate::services::{Listener, PlotService, PlotSubscriber, ReadyPublisher, ReadyService, ServiceError, Services, PLOTS_SERVICE};
+use crate::time::monotonic_ns;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::time::Duration;
+
+/// How accepted plots are handed to the sink.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Delivery {
+    /// On arrival, batch by batch (lowest latency).
+    Live,
+    /// In (measurement time, radar id, sequence) order behind the watermarks; a radar that
+    /// makes no progress for `max_wait` stops holding the others back.
+    Deterministic { max_wait: Duration },
+}
+
+/// Per-radar intake figures.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RadarIntake {
+    pub radar_id: u16,
+    /// Plots received in batches of this radar (accepted or not).
+    pub received: u64,
+    pub accepted: u64,
+    /// The radar's own count of plots published, from its newest batch header.
+    pub published_total: u64,
+    pub ended: bool,
+}
+
+/// What an intake saw. `lost = Σ published_total − Σ received` once every stream ended.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct IntakeStats {
+    pub batches: u64,
+    pub plots_received: u64,
+    pub plots_accepted: u64,
+    /// Rejections per [`PlotRejection::index`].
+    pub rejected: [u64; PlotRejection::ALL.len()],
+    /// Batches whose header was invalid (their plots are counted as rejected).
+    pub bad_batches: u64,
+    /// Plots missing according to per-radar sequence gaps.
+    pub sequence_gaps: u64,
+    pub late_plots: u64,
+    pub stall_releases: u64,
+    pub radars: Vec<RadarIntake>,
+}
+
+impl IntakeStats {
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected.iter().sum()
+    }
+    pub fn published_total(&self) -> u64 {
+        self.radars.iter().map(|r| r.published_total).sum()
+    }
+    /// Plots the radars say they published that never arrived here.
+    pub fn lost(&self) -> u64 {
+        self.published_total().saturating_sub(self.plots_received)
+    }
+    pub fn rejected_by_reason(&self) -> Vec<(&'static str, u64)> {
+        PlotRejection::ALL.iter().map(|r| (r.name(), self.rejected[r.index()])).filter(|(_, n)| *n > 0).collect()
+    }
+}
+
+/// The consumer's side of the intake.
+pub trait PlotSink {
+    /// Accepted plots: one received batch (live), or a run of consecutive plots of
+    /// one radar in global order (deterministic).
+    fn plots(&mut self, plots: &[Plot]);
+    /// Called once per wake-up after the plots were delivered, and at least every
+    /// `tick` while idle: publish what is due, poll other services.
+    fn flush(&mut self) {}
+}
+
+/// Why [`PlotIntake::run`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntakeEnd {
+    /// Every radar sent END_OF_STREAM and every plot was delivered.
+    AllStreamsEnded,
+    /// SIGINT or SIGTERM.
+    Terminated,
+}
+
+pub struct PlotIntake {
+    /// One subscriber per radar, indexed like the radar set; the services stay open with them.
+    subscribers: Vec<(PlotService, PlotSubscriber)>,
+    /// Per radar: the answer port, and whether we answered already.
+    ready: Vec<(ReadyService, ReadyPublisher, bool)>,
+    consumer_id: u64,
+    listener: Option<Listener>,
+    radars: RadarSet,
+    check: PlotOrderCheck,
+    merge: Option<WatermarkMerge>,
+    stats: IntakeStats,
+    run_buf: Vec<Plot>,
+    accepted_buf: Vec<Plot>,
+    tick: Duration,
+}
+
+impl PlotIntake {
+    /// Creates the subscriber and listener. Create it before the publishers start, or
+    /// their first plots are not seen (the plots service keeps no history).
+    pub fn new(services: &Services, radars: RadarSet, delivery: Delivery) -> Result<Self, ServiceError> {
+        let mut subscribers = Vec::with_capacity(radars.len());
+        let mut ready = Vec::with_capacity(radars.len());
+        for &id in radars.ids() {
+            let svc = services.plots(id)?;
+            let sub = services.plot_subscriber(&svc)?;
+            subscribers.push((svc, sub));
+            let rsvc = services.plots_ready(id)?;
+            let rpub = rsvc
+                .publisher_builder()
+                .create()
+                .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("ready: {e:?}") })?;
+            ready.push((rsvc, rpub, false));
+        }
+        let consumer_id = (u64::from(std::process::id()) << 32) ^ monotonic_ns();
+        let listener = services.listener(&services.plots_event, PLOTS_SERVICE)?;
+        let merge = match delivery {
+            Delivery::Live => None,
+            Delivery::Deterministic { max_wait } => {
+                Some(WatermarkMerge::new(radars.ids(), max_wait.as_nanos() as u64, monotonic_ns()))
+            }
+        };
+        let stats = IntakeStats {
+            radars: radars.ids().iter().map(|&id| RadarIntake { radar_id: id, ..Default::default() }).collect(),
+            ..Default::default()
+        };
+        Ok(Self {
+            subscribers,
+            ready,
+            consumer_id,
+            listener: Some(listener),
+            check: PlotOrderCheck::new(&radars),
+            radars,
+            merge,
+            stats,
+            run_buf: Vec::new(),
+            accepted_buf: Vec::new(),
+            tick: Duration::from_millis(100),
+        })
+    }
+
+    pub fn set_tick(&mut self, tick: Duration) {
+        self.tick = tick;
+    }
+
+    pub fn stats(&self) -> IntakeStats {
+        let mut s = self.stats.clone();
+        s.sequence_gaps = self.check.gaps.iter().sum();
+        if let Some(m) = &self.merge {
+            s.late_plots = m.late_plots;
+            s.stall_releases = m.stall_releases;
+        }
+        s
+    }
+
+    fn all_ended(&self) -> bool {
+        self.stats.radars.iter().all(|r| r.ended)
+    }
+
+    /// Blocks, delivering plots to `sink`, until every stream ended or a termination signal.
+    pub fn run(&mut self, sink: &mut impl PlotSink) -> Result<IntakeEnd, ServiceError> {
+        let Some(listener) = self.listener.take() else {
+            return Err(ServiceError::Port { service: PLOTS_SERVICE, cause: "intake already running".into() });
+        };
+        let result = self.run_with(&listener, sink);
+        self.listener = Some(listener);
+        result
+    }
+
+    fn run_with(&mut self, listener: &Listener, sink: &mut impl PlotSink) -> Result<IntakeEnd, ServiceError> {
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("waitset: {e:?}") })?;
+        let guard = waitset
+            .attach_notification(listener)
+            .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("attach: {e:?}") })?;
+        loop {
+            // Drain first: plots may have been sent before we attached.
+            self.drain(sink)?;
+            sink.flush();
+            if self.all_ended() && self.merge.as_ref().is_none_or(|m| m.is_finished()) {
+                return Ok(IntakeEnd::AllStreamsEnded);
+            }
+            let mut failure = None;
+            let result = waitset.wait_and_process_once_with_timeout(
+                |id| {
+                    if id.has_event_from(&guard) {
+                        // Consume the events (they coalesce); the drain above reads the data.
+                        if let Err(e) = listener.try_wait(|_| {}) {
+                            failure = Some(format!("{e:?}"));
+                        }
+                    }
+                    CallbackProgression::Continue
+                },
+                self.tick,
+            );
+            if let Some(cause) = failure {
+                return Err(ServiceError::Port { service: PLOTS_SERVICE, cause });
+            }
+            match result {
+                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
+                    return Ok(IntakeEnd::Terminated)
+                }
+                Ok(_) => {}
+                Err(e) => return Err(ServiceError::Port { service: PLOTS_SERVICE, cause: format!("wait: {e:?}") }),
+            }
+        }
+    }
+
+    /// Reads every batch waiting in the subscriber and delivers what is ready.
+    fn drain(&mut self, sink: &mut impl PlotSink) -> Result<(), ServiceError> {
+        for k in 0..self.subscribers.len() {
+            self.drain_one(k, sink)?;
+        }
+        self.release(sink);
+        Ok(())
+    }
+
+    fn drain_one(&mut self, k: usize, sink: &mut impl PlotSink) -> Result<(), ServiceError> {
+        loop {
+            let sample = match self.subscribers[k].1.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(e) => return Err(ServiceError::Port { service: PLOTS_SERVICE, cause: format!("receive: {e:?}") }),
+            };
+            let header = *sample.user_header();
+            let plots: &[Plot] = sample.payload();
+            self.stats.batches += 1;
+            self.stats.plots_received += plots.len() as u64;
+            let radar_index = match header.validate(&self.radars, plots.len()) {
+                // A radar's service carries only that radar's plots.
+                Ok(()) if self.radars.index_of(header.radar_id) == Some(k) => Some(k),
+                Ok(()) => {
+                    self.stats.bad_batches += 1;
+                    self.stats.rejected[PlotRejection::UnknownRadar.index()] += plots.len() as u64;
+                    None
+                }
+                Err(reason) => {
+                    self.stats.bad_batches += 1;
+                    self.stats.rejected[reason.index()] += plots.len() as u64;
+                    None
+                }
+            };
+            let Some(radar_index) = radar_index else { continue };
+            if !self.ready[k].2 {
+                // This batch came through, so our subscriber is connected: say so.
+                let answer = PlotsReady { consumer_id: self.consumer_id, radar_id: header.radar_id, _reserved: [0; 6] };
+                self.ready[k].2 = match self.ready[k].1.loan_uninit() {
+                    Ok(s) => s.write_payload(answer).send().is_ok(),
+                    Err(_) => false,
+                };
+            }
+            let now = monotonic_ns();
+            let radar = &mut self.stats.radars[radar_index];
+            radar.received += plots.len() as u64;
+            radar.published_total = radar.published_total.max(header.plots_published_total);
+            radar.ended |= header.is_end_of_stream();
+
+            self.accepted_buf.clear();
+            for plot in plots {
+                let verdict = plot.validate(&self.radars).and_then(|()| {
+                    if plot.radar_id != header.radar_id {
+                        Err(PlotRejection::BadFlags)
+                    } else {
+                        self.check.check(radar_index, plot)
+                    }
+                });
+                match verdict {
+                    Ok(()) => self.accepted_buf.push(*plot),
+                    Err(reason) => self.stats.rejected[reason.index()] += 1,
+                }
+            }
+            self.stats.plots_accepted += self.accepted_buf.len() as u64;
+            self.stats.radars[radar_index].accepted += self.accepted_buf.len() as u64;
+            match &mut self.merge {
+                None => {
+                    if !self.accepted_buf.is_empty() {
+                        sink.plots(&self.accepted_buf);
+                    }
+                }
+                Some(merge) => merge.push_batch(
+                    radar_index,
+                    header.watermark_utc_ns,
+                    header.is_end_of_stream(),
+                    &self.accepted_buf,
+                    now,
+                ),
+            }
+        }
+        Ok(())
+    }
+
+    /// Deterministic mode: hands over every plot the watermarks allow, in runs per radar.
+    fn release(&mut self, sink: &mut impl PlotSink) {
+        let Some(merge) = &mut self.merge else { return };
+        let now = monotonic_ns();
+        self.run_buf.clear();
+        while let Some(p) = merge.pop_ready(now) {
+            if self.run_buf.last().is_some_and(|q| q.radar_id != p.radar_id) {
+                sink.plots(&self.run_buf);
+                self.run_buf.clear();
+            }
+            self.run_buf.push(p);
+        }
+        if !self.run_buf.is_empty() {
+            sink.plots(&self.run_buf);
+            self.run_buf.clear();
+        }
+    }
+}
