@@ -71,6 +71,9 @@ enum Command {
         /// Stop everything and fail after this many seconds.
         #[arg(long, default_value_t = 600.0)]
         timeout_s: f64,
+        /// iceoryx2 prefix of the run (default: a fresh one per run).
+        #[arg(long)]
+        prefix: Option<String>,
     },
 }
 
@@ -133,9 +136,9 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             roles::print_role_stats("integrator", &stats, common.json)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Demo { scenario, json, timeout_s } => {
+        Command::Demo { scenario, json, timeout_s, prefix } => {
             let loaded = load(&scenario)?;
-            launcher::demo(&loaded, scenario.as_deref(), json, Duration::from_secs_f64(timeout_s.max(1.0)))
+            launcher::demo(&loaded, scenario.as_deref(), json, Duration::from_secs_f64(timeout_s.max(1.0)), prefix)
         }
     }
 }

@@ -153,9 +153,16 @@ fn exit_text(s: ExitStatus) -> String {
 }
 
 /// Runs the demo; the exit code is non-zero when a child failed.
-pub fn demo(scenario: &Scenario, scenario_path: Option<&Path>, json: bool, timeout: Duration) -> anyhow::Result<ExitCode> {
+pub fn demo(
+    scenario: &Scenario,
+    scenario_path: Option<&Path>,
+    json: bool,
+    timeout: Duration,
+    prefix: Option<String>,
+) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
-    let prefix = unique_prefix();
+    let prefix = prefix.unwrap_or_else(unique_prefix);
+    boresight_wire::services::config_with_prefix(&prefix)?;
     let result = run_fleet(scenario, scenario_path, &prefix, timeout, started);
     // Everything of ours is reaped by now: whatever iceoryx2 left is stale.
     remove_shared_memory(&prefix);

@@ -107,18 +107,23 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
     let mut stats = PublisherStats { radar_id: cfg.radar_id, ..Default::default() };
 
-    // Handshake (see `boresight_wire::plot::PlotsReady`): one empty batch, then wait
-    // until every expected consumer has answered that its subscriber is connected.
+    // Handshake (see `boresight_wire::plot::PlotsReady`): an empty batch, repeated every
+    // 50 ms for consumers that subscribe later (the service keeps no history), until every
+    // expected consumer has answered that its subscriber is connected.
     let ready_service = services.plots_ready(cfg.radar_id)?;
     let ready = ready_service
         .subscriber_builder()
         .create()
         .map_err(|e| PublisherError::Send(format!("ready subscriber: {e:?}")))?;
     let t0 = cfg.scenario.start_utc_ns;
-    send(&publisher, &notifier, cfg.radar_id, t0, &[], false, &mut stats)?;
     let mut answered = std::collections::BTreeSet::new();
     let wait_start = Instant::now();
+    let mut last_hello: Option<Instant> = None;
     while answered.len() < cfg.wait_subscribers {
+        if last_hello.is_none_or(|t| t.elapsed() > Duration::from_millis(50)) {
+            send(&publisher, &notifier, cfg.radar_id, t0, &[], false, &mut stats)?;
+            last_hello = Some(Instant::now());
+        }
         while let Ok(Some(answer)) = ready.receive() {
             if answer.radar_id == cfg.radar_id {
                 answered.insert(answer.consumer_id);

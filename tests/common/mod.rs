@@ -1,0 +1,102 @@
+//! Helpers of the multi-process tests: they start the real `boresight` binary.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+pub fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_boresight")
+}
+
+/// A prefix of this test alone (iceoryx2 resources under it are invisible to others).
+pub fn prefix(test: &str) -> String {
+    format!("bst_{}_{}_", test, std::process::id())
+}
+
+/// Shared-memory entries still present under `prefix`.
+pub fn shm_leftovers(prefix: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services", "/tmp/iceoryx2"] {
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                if name.starts_with(prefix) {
+                    found.push(format!("{dir}/{name}"));
+                }
+            }
+        }
+    }
+    found
+}
+
+/// Removes what a failed test may have left (never what another test owns).
+pub fn sweep(prefix: &str) {
+    for p in shm_leftovers(prefix) {
+        let _ = std::fs::remove_file(&p).or_else(|_| std::fs::remove_dir_all(&p));
+    }
+}
+
+/// A scratch directory of this test.
+pub fn scratch(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("boresight-test-{}-{}", test, std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// The embedded default, shortened and thinned so a test runs in seconds.
+pub fn short_scenario(duration_s: f64, aircraft: u32, speed: f64) -> String {
+    let base = include_str!("../../scenario/src/default.toml");
+    base.replace("duration_s = 900.0", &format!("duration_s = {duration_s:.1}"))
+        .replace("count = 60", &format!("count = {aircraft}"))
+        .replace("speed = 0.0 ", &format!("speed = {speed:.1} "))
+}
+
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write scenario");
+    p
+}
+
+/// Runs the binary to completion with a deadline (kills it on expiry).
+pub fn run(args: &[&str], deadline: Duration) -> Output {
+    let mut child = Command::new(bin())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start boresight");
+    wait_with_deadline(&mut child, deadline);
+    child.wait_with_output().expect("collect output")
+}
+
+pub fn wait_with_deadline(child: &mut Child, deadline: Duration) {
+    let start = Instant::now();
+    loop {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        if start.elapsed() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("boresight did not finish within {deadline:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// True while a process with this pid exists and is not a zombie.
+pub fn alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+pub fn json(stdout: &[u8]) -> serde_json::Value {
+    let text = String::from_utf8_lossy(stdout);
+    let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| panic!("no JSON in {text}"));
+    serde_json::from_str(line).expect("valid JSON")
+}

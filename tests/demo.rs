@@ -1,0 +1,173 @@
+//! Multi-process tests of the demo launcher: the real binary, real processes,
+//! real shared memory, each test under its own iceoryx2 prefix.
+
+mod common;
+use common::*;
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+#[test]
+fn short_demo_delivers_every_plot_and_leaves_no_shared_memory() {
+    let dir = scratch("short");
+    let pfx = prefix("short");
+    let scenario = write(&dir, "s.toml", &short_scenario(180.0, 20, 0.0));
+    let out = run(
+        &["demo", "--scenario", scenario.to_str().unwrap(), "--json", "--prefix", &pfx],
+        Duration::from_secs(120),
+    );
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(out.status.success(), "demo failed: {}", String::from_utf8_lossy(&out.stderr));
+    let r = json(&out.stdout);
+    let published = r["plots"]["published"].as_u64().unwrap();
+    assert!(published > 1_000, "{published} plots");
+    assert_eq!(r["plots"]["received"].as_u64(), Some(published));
+    assert_eq!(r["plots"]["lost"].as_u64(), Some(0));
+    assert_eq!(r["plots"]["rejected"].as_u64(), Some(0));
+    assert_eq!(r["radars"].as_array().map(Vec::len), Some(3));
+    // Each radar's count is what its publisher published.
+    let per_radar: u64 = r["radars"].as_array().unwrap().iter().map(|x| x["plots_published"].as_u64().unwrap()).sum();
+    assert_eq!(per_radar, published);
+    assert_eq!(r["processes"]["calibrator"]["out_of_order"].as_u64(), Some(0), "deterministic delivery is ordered");
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+}
+
+#[test]
+fn same_scenario_and_seed_give_the_same_plot_stream() {
+    let dir = scratch("determinism");
+    let scenario = write(&dir, "s.toml", &short_scenario(120.0, 15, 0.0));
+    let mut digests = Vec::new();
+    for run_no in 0..2 {
+        let pfx = prefix(&format!("det{run_no}"));
+        let out = run(
+            &["demo", "--scenario", scenario.to_str().unwrap(), "--json", "--prefix", &pfx],
+            Duration::from_secs(120),
+        );
+        sweep(&pfx);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let r = json(&out.stdout);
+        digests.push((
+            r["processes"]["calibrator"]["delivery_digest"].as_str().unwrap().to_string(),
+            r["plots"]["published"].as_u64().unwrap(),
+        ));
+    }
+    assert_eq!(digests[0], digests[1], "the ordered plot streams of two runs differ");
+    // And another seed gives another stream.
+    let other = write(&dir, "o.toml", &short_scenario(120.0, 15, 0.0).replace("seed = 7", "seed = 8"));
+    let pfx = prefix("det_other");
+    let out = run(&["demo", "--scenario", other.to_str().unwrap(), "--json", "--prefix", &pfx], Duration::from_secs(120));
+    sweep(&pfx);
+    let r = json(&out.stdout);
+    assert_ne!(r["processes"]["calibrator"]["delivery_digest"].as_str().unwrap(), digests[0].0);
+}
+
+/// Starts a paced demo, reads the children's pids from its log, and returns them.
+fn start_paced_demo(test: &str) -> (std::process::Child, Vec<(String, u32)>, String, BufReader<std::process::ChildStderr>) {
+    let dir = scratch(test);
+    let pfx = prefix(test);
+    // 10 × real time for 600 s: a minute of wall time, far longer than the test needs.
+    let scenario = write(&dir, "s.toml", &short_scenario(600.0, 20, 10.0));
+    let mut child = Command::new(bin())
+        .args(["demo", "--scenario", scenario.to_str().unwrap(), "--json", "--prefix", &pfx])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start demo");
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut pids = Vec::new();
+    let mut line = String::new();
+    while pids.len() < 5 {
+        line.clear();
+        if stderr.read_line(&mut line).unwrap_or(0) == 0 {
+            break;
+        }
+        // "launcher: started publisher 2 (pid 1234)"
+        if let Some(rest) = line.trim().strip_prefix("launcher: started ") {
+            if let Some((name, pid)) = rest.rsplit_once(" (pid ") {
+                pids.push((name.to_string(), pid.trim_end_matches(')').parse().unwrap()));
+            }
+        }
+    }
+    assert_eq!(pids.len(), 5, "expected 5 children, saw {pids:?}");
+    (child, pids, pfx, stderr)
+}
+
+#[test]
+fn killing_a_child_stops_the_rest_and_the_launcher_fails() {
+    let (mut launcher, pids, pfx, mut stderr) = start_paced_demo("kill");
+    std::thread::sleep(Duration::from_millis(1500));
+    let (victim_name, victim) = pids.iter().find(|(n, _)| n == "publisher 2").cloned().unwrap();
+    // SAFETY: kill(2) on a process this test's child started; SIGKILL, no cleanup possible.
+    unsafe { libc_kill(victim as i32, 9) };
+    wait_with_deadline(&mut launcher, Duration::from_secs(30));
+    let status = launcher.wait().unwrap();
+    let mut rest = String::new();
+    let _ = std::io::Read::read_to_string(&mut stderr, &mut rest);
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while pids.iter().any(|(_, p)| alive(*p)) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let survivors: Vec<_> = pids.iter().filter(|(_, p)| alive(*p)).cloned().collect();
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(!status.success(), "launcher must fail when {victim_name} dies");
+    assert!(rest.contains(&format!("{victim_name} (pid {victim}) failed")), "{rest}");
+    assert!(survivors.is_empty(), "still running: {survivors:?}");
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+}
+
+#[test]
+fn interrupting_the_launcher_stops_every_process() {
+    let (mut launcher, pids, pfx, _stderr) = start_paced_demo("sigint");
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: SIGINT to the launcher this test started.
+    unsafe { libc_kill(launcher.id() as i32, 2) };
+    wait_with_deadline(&mut launcher, Duration::from_secs(30));
+    let status = launcher.wait().unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    let survivors: Vec<_> = pids.iter().filter(|(_, p)| alive(*p)).cloned().collect();
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert_eq!(status.code(), Some(130));
+    assert!(survivors.is_empty(), "still running: {survivors:?}");
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+}
+
+#[test]
+fn bad_scenario_files_give_one_clear_error_line() {
+    let dir = scratch("bad");
+    let base = short_scenario(60.0, 5, 0.0);
+    let cases = [
+        ("missing", base.replacen("scan_period_s = 4.0\n", "", 1), "missing field `scan_period_s`"),
+        ("nan", base.replacen("sigma_range_m = 60.0", "sigma_range_m = nan", 1), "radar[1].sigma_range_m: must be a finite number"),
+        ("negative", base.replacen("sigma_range_m = 50.0", "sigma_range_m = -50.0", 1), "radar[0].sigma_range_m: must be positive, got -50"),
+        ("duplicate", base.replacen("id = 3", "id = 1", 1), "radar[2].id: duplicate radar id 1"),
+        (
+            "no_overlap",
+            base.replacen("position_m = [50000.0, 100000.0, 480.0]", "position_m = [50000.0, 1500000.0, 480.0]", 1),
+            "radar 3 (C) overlaps no other radar's coverage",
+        ),
+        ("unknown_key", base.replacen("p_detect = 0.97", "p_detect = 0.97\ncolour = 1", 1), "unknown field `colour`"),
+    ];
+    for (name, text, expected) in cases {
+        let path = write(&dir, &format!("{name}.toml"), &text);
+        let out = run(&["demo", "--scenario", path.to_str().unwrap()], Duration::from_secs(30));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{name}: {err}");
+        assert!(lines[0].contains(expected), "{name}: {err}");
+        assert!(lines[0].contains(&format!("{name}.toml")), "{name}: the error names the file: {err}");
+    }
+    let out = run(&["demo", "--scenario", "/nonexistent/s.toml"], Duration::from_secs(30));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(err.contains("cannot read scenario file /nonexistent/s.toml"), "{err}");
+}
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
