@@ -30,6 +30,14 @@ struct Common {
     json: bool,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum EstimatorArg {
+    /// The method's recursive average of M6 corrections.
+    RunningMean,
+    /// Inverse-covariance weighting; reaches the Cramér–Rao bound.
+    Weighted,
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// One radar's front end: publishes its plots into shared memory.
@@ -50,6 +58,15 @@ enum Command {
     Calibrator {
         #[command(flatten)]
         common: Common,
+        /// Persist the state here at every publication, and resume from it on start.
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// The estimator whose value is published (both are always reported).
+        #[arg(long, value_enum, default_value_t = EstimatorArg::Weighted)]
+        estimator: EstimatorArg,
+        /// Publish the corrections at least this often, in measurement time (s).
+        #[arg(long, default_value_t = 10.0)]
+        publish_period_s: f64,
     },
     /// Applies the corrections and fuses the plots of all radars into targets.
     Integrator {
@@ -124,10 +141,31 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Calibrator { common } => {
+        Command::Calibrator { common, state, estimator, publish_period_s } => {
             let scenario = load(&common.scenario)?;
-            let stats = roles::run_calibrator(&common.prefix, &scenario)?;
-            roles::print_role_stats("calibrator", &stats, common.json)?;
+            let mut cfg = boresight_calibrator::CalibratorRoleConfig::new(&common.prefix, scenario.sites(), scenario.origin);
+            cfg.state_path = state;
+            cfg.publish_period_s = publish_period_s;
+            cfg.engine.estimator = match estimator {
+                EstimatorArg::RunningMean => boresight_calibrator::EstimatorKind::RunningMean,
+                EstimatorArg::Weighted => boresight_calibrator::EstimatorKind::Weighted,
+            };
+            let report = boresight_calibrator::run(&cfg)?;
+            if common.json {
+                print_json(&report)?;
+            } else {
+                for r in &report.radars {
+                    eprintln!(
+                        "calibrator: radar {} bias {:+.4}° ± {:.4}° (CRLB {}) from {} samples, {}",
+                        r.id,
+                        r.estimated_azimuth_bias_deg,
+                        r.estimated_sigma_deg,
+                        r.crlb_sigma_deg.map_or("n/a".to_string(), |c| format!("{c:.4}°")),
+                        r.samples,
+                        r.state
+                    );
+                }
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Integrator { common, mode } => {

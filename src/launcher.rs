@@ -7,6 +7,7 @@
 use crate::report::{self, Report};
 use crate::roles::RoleStats;
 use anyhow::{bail, Context};
+use boresight_calibrator::CalibratorReport;
 use boresight_publisher::PublisherStats;
 use boresight_scenario::Scenario;
 use boresight_wire::Services;
@@ -113,6 +114,15 @@ impl Drop for Fleet {
     }
 }
 
+/// Removes a directory of the run when the run ends, however it ends.
+struct RemoveOnDrop(std::path::PathBuf);
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 /// A prefix no other run on this host uses.
 fn unique_prefix() -> String {
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
@@ -213,7 +223,12 @@ fn run_fleet(
         v
     };
     let mut fleet = Fleet { children: Vec::new() };
-    fleet.children.push(Managed::spawn("calibrator", &args("calibrator", &[]))?);
+    // The calibrator persists its state as it would in service; the file lives with the run.
+    let state_dir = std::env::temp_dir().join(format!("boresight-{prefix}"));
+    std::fs::create_dir_all(&state_dir).with_context(|| format!("creating {}", state_dir.display()))?;
+    let _state_dir_guard = RemoveOnDrop(state_dir.clone());
+    let state = state_dir.join("calibrator-state.json").display().to_string();
+    fleet.children.push(Managed::spawn("calibrator", &args("calibrator", &["--state".into(), state]))?);
     fleet.children.push(Managed::spawn("integrator", &args("integrator", &[]))?);
     let consumers = 2;
     for id in scenario.radar_ids() {
@@ -256,7 +271,7 @@ fn run_fleet(
         if c.name.starts_with("publisher") {
             publishers.push(serde_json::from_str::<PublisherStats>(line).with_context(|| format!("{}'s result", c.name))?);
         } else if c.name == "calibrator" {
-            calibrator = Some(serde_json::from_str::<RoleStats>(line).context("calibrator's result")?);
+            calibrator = Some(serde_json::from_str::<CalibratorReport>(line).context("calibrator's result")?);
         } else {
             integrator = Some(serde_json::from_str::<RoleStats>(line).context("integrator's result")?);
         }

@@ -2,6 +2,7 @@
 //! `--json`, the same content as text for a person otherwise.
 
 use crate::roles::RoleStats;
+use boresight_calibrator::{CalibratorReport, EstimateReport};
 use boresight_publisher::PublisherStats;
 use boresight_scenario::{Batching, Scenario};
 use serde::Serialize;
@@ -32,6 +33,21 @@ pub struct RadarReport {
     pub id: u16,
     pub name: String,
     pub injected_azimuth_bias_deg: f64,
+    /// The configured estimator's estimate (bias = measured − true) and its σ.
+    pub estimated_azimuth_bias_deg: f64,
+    pub estimated_sigma_deg: f64,
+    /// Cramér–Rao bound σ for the samples used; null when unobservable.
+    pub crlb_sigma_deg: Option<f64>,
+    /// (estimated − injected) / σ_CRLB.
+    pub error_in_crlb_sigmas: Option<f64>,
+    pub samples: u64,
+    pub samples_rejected: u64,
+    pub state: String,
+    pub estimator: String,
+    pub weighted_bias_deg: f64,
+    pub weighted_sigma_deg: f64,
+    pub running_mean_bias_deg: f64,
+    pub running_mean_sigma_deg: Option<f64>,
     pub plots_published: u64,
 }
 
@@ -47,14 +63,14 @@ pub struct Report {
 #[derive(Debug, Clone, Serialize)]
 pub struct ProcessReport {
     pub publishers: Vec<PublisherStats>,
-    pub calibrator: RoleStats,
+    pub calibrator: CalibratorReport,
     pub integrator: RoleStats,
 }
 
 pub fn build(
     scenario: &Scenario,
     publishers: &[PublisherStats],
-    calibrator: &RoleStats,
+    calibrator: &CalibratorReport,
     integrator: &RoleStats,
     wall_s: f64,
 ) -> Report {
@@ -85,11 +101,42 @@ pub fn build(
         radars: scenario
             .radars
             .iter()
-            .map(|r| RadarReport {
-                id: r.site.id,
-                name: r.site.name.clone(),
-                injected_azimuth_bias_deg: r.azimuth_bias_deg,
-                plots_published: publishers.iter().filter(|p| p.radar_id == r.site.id).map(|p| p.plots_published).sum(),
+            .map(|r| {
+                let missing = EstimateReport {
+                    id: r.site.id,
+                    estimated_azimuth_bias_deg: f64::NAN,
+                    estimated_sigma_deg: f64::NAN,
+                    crlb_sigma_deg: None,
+                    estimator: String::new(),
+                    weighted_bias_deg: f64::NAN,
+                    weighted_sigma_deg: f64::NAN,
+                    running_mean_bias_deg: f64::NAN,
+                    running_mean_sigma_deg: None,
+                    samples: 0,
+                    samples_rejected: 0,
+                    state: "missing".into(),
+                };
+                let e = calibrator.radars.iter().find(|e| e.id == r.site.id).unwrap_or(&missing);
+                RadarReport {
+                    id: r.site.id,
+                    name: r.site.name.clone(),
+                    injected_azimuth_bias_deg: r.azimuth_bias_deg,
+                    estimated_azimuth_bias_deg: e.estimated_azimuth_bias_deg,
+                    estimated_sigma_deg: e.estimated_sigma_deg,
+                    crlb_sigma_deg: e.crlb_sigma_deg,
+                    error_in_crlb_sigmas: e
+                        .crlb_sigma_deg
+                        .map(|c| (e.estimated_azimuth_bias_deg - r.azimuth_bias_deg) / c),
+                    samples: e.samples,
+                    samples_rejected: e.samples_rejected,
+                    state: e.state.clone(),
+                    estimator: e.estimator.clone(),
+                    weighted_bias_deg: e.weighted_bias_deg,
+                    weighted_sigma_deg: e.weighted_sigma_deg,
+                    running_mean_bias_deg: e.running_mean_bias_deg,
+                    running_mean_sigma_deg: e.running_mean_sigma_deg,
+                    plots_published: publishers.iter().filter(|p| p.radar_id == r.site.id).map(|p| p.plots_published).sum(),
+                }
             })
             .collect(),
         processes: ProcessReport {
@@ -114,12 +161,25 @@ pub fn render_text(r: &Report) -> String {
         "plots: {} published, {} received, {} lost, {} rejected",
         r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
     );
-    let _ = writeln!(s, "{:>5} {:>6} {:>14} {:>8}", "radar", "name", "injected [deg]", "plots");
+    let _ = writeln!(
+        s,
+        "{:>5} {:>5} {:>9} {:>10} {:>8} {:>8} {:>7} {:>8} {:>12} {:>11}",
+        "radar", "name", "injected", "estimated", "sigma", "CRLB", "err/CRLB", "samples", "state", "running-mean"
+    );
     for radar in &r.radars {
         let _ = writeln!(
             s,
-            "{:>5} {:>6} {:>+14.3} {:>8}",
-            radar.id, radar.name, radar.injected_azimuth_bias_deg, radar.plots_published
+            "{:>5} {:>5} {:>+8.3}° {:>+9.4}° {:>7.4}° {:>7} {:>8} {:>8} {:>12} {:>+10.4}°",
+            radar.id,
+            radar.name,
+            radar.injected_azimuth_bias_deg,
+            radar.estimated_azimuth_bias_deg,
+            radar.estimated_sigma_deg,
+            radar.crlb_sigma_deg.map_or("n/a".into(), |c| format!("{c:.4}°")),
+            radar.error_in_crlb_sigmas.map_or("n/a".into(), |e| format!("{e:+.2}")),
+            radar.samples,
+            radar.state,
+            radar.running_mean_bias_deg,
         );
     }
     s

@@ -100,10 +100,6 @@ fn consume(role: &str, prefix: &str, scenario: &Scenario, delivery: Delivery) ->
     Ok(RoleStats::from_intake(role, end, &intake.stats(), &counter, started.elapsed().as_secs_f64()))
 }
 
-pub fn run_calibrator(prefix: &str, scenario: &Scenario) -> anyhow::Result<RoleStats> {
-    consume("calibrator", prefix, scenario, Delivery::Deterministic { max_wait: DETERMINISTIC_MAX_WAIT })
-}
-
 pub fn run_integrator(prefix: &str, scenario: &Scenario, mode: IntegratorMode) -> anyhow::Result<RoleStats> {
     let delivery = match mode {
         IntegratorMode::Live => Delivery::Live,

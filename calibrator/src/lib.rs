@@ -1,1 +1,43 @@
+//! boresight's calibration engine: radar antenna alignment (azimuth bias)
+//! estimation by range intersection, the method of `shared/method.md`, as an
+//! in-process library. The calibrator role (iceoryx2, watermark ordering,
+//! publishing, persistence to file) wraps [`Calibrator`].
+//!
+//! The pipeline, one module per role:
+//! - [`sync`]: synchronized samples: the same aircraft seen by 2–3 radars at one
+//!   instant (identity or gate association, interpolation in each radar's frame);
+//! - [`intersection`]: the reference point Q by range intersection, rules M1–M5
+//!   (plane decisions, exact refinement on the WGS-84 earth; [`earth`]);
+//! - [`correction`]: the correction amount, rule M6;
+//! - [`estimator`]: the [`estimator::BiasEstimator`] role and its two variants,
+//!   `running-mean` (the method's recursive average) and `weighted` (inverse
+//!   covariance, reaches the Cramér–Rao bound);
+//! - [`crlb`]: the Cramér–Rao bound of the samples used, online;
+//! - [`engine`]: [`Calibrator`], which runs them, counts every rejection and
+//!   serialises its whole state.
+//!
+//! Sign convention: bias = measured − true azimuth; a correction is its negative,
+//! and corrected azimuth = measured + correction.
 
+// `!(x > 0.0)` is how this crate says "not a positive number": it is true for NaN,
+// which `x <= 0.0` is not. Every such test guards against non-finite input.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod config;
+pub mod correction;
+pub mod crlb;
+pub mod earth;
+pub mod engine;
+pub mod estimator;
+pub mod information;
+pub mod intersection;
+pub mod sync;
+
+pub use config::{
+    CalibratorConfig, ConfigError, ConvergenceConfig, EstimatorKind, Forgetting, IntersectionConfig, ResidualGateConfig,
+    SyncConfig, SyncMode,
+};
+pub use engine::{Calibrator, CalibratorStats, ProcessOutcome, RadarEstimate, SampleRejection, StateError};
+pub use estimator::{BiasEstimate, BiasEstimator};
+pub mod run;
+pub use run::{run, CalibratorReport, CalibratorRoleConfig, CalibratorRoleError, EstimateReport};

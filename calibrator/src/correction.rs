@@ -1,0 +1,22 @@
+//! The correction amount (method rule M6) and how a correction is applied.
+
+use boresight_geo::{Azimuth, Ecef};
+
+use crate::earth::SiteGeometry;
+
+/// M6: for every radar that contributed to Q, the correction
+/// θ = azimuth of Q seen from that radar's site − azimuth that radar measured in
+/// the plot used, wrapped to (−π, π]. The azimuth of Q is taken in the site's own
+/// east-north-up frame, the frame the radar measures in.
+///
+/// Sign convention (architecture.md): bias = measured − true, so θ = −bias and the
+/// corrected azimuth of any later plot is measured + θ ([`corrected_azimuth`]).
+pub fn m6_correction_rad(site: &SiteGeometry, q: &Ecef, measured: Azimuth) -> f64 {
+    site.polar_of(q).azimuth.signed_diff_rad(measured)
+}
+
+/// M6 (application): the corrected azimuth of a plot is its measured azimuth plus
+/// the correction, wrapped.
+pub fn corrected_azimuth(measured: Azimuth, correction_rad: f64) -> Azimuth {
+    measured.offset_rad(correction_rad)
+}

@@ -1,0 +1,712 @@
+//! The calibration engine: plots in, per-radar corrections out (method rule M8,
+//! from "plots of the same targets" to "corrections per radar").
+//!
+//! [`Calibrator::process_plot`] takes plots in global measurement-time order,
+//! validates them ([`Plot::validate`], [`PlotOrderCheck`]), forms synchronized
+//! samples ([`crate::sync`]), computes their reference points (M1–M5,
+//! [`crate::intersection`]) and M6 corrections ([`crate::correction`]), rejects
+//! grazing, implausible and (after warm-up) mis-associated samples, and feeds both
+//! estimators and the Cramér–Rao bound. Nothing a plot contains can make it panic:
+//! every defect is counted by reason and skipped.
+//!
+//! The whole state is serialisable ([`Calibrator`] implements `Serialize` and
+//! `Deserialize`; [`Calibrator::to_state_json`], [`Calibrator::resume`]): a restart
+//! resumes with sample counts, estimates, pending samples and counters intact, and
+//! continues exactly as the uninterrupted run would.
+
+use boresight_geo::{Azimuth, Geodetic, Stereographic};
+use boresight_wire::plot::PlotOrderCheck;
+use boresight_wire::{Correction, CorrectionState, Plot, PlotFlags, PlotRejection, RadarId, RadarSet, RadarSite, SystemOrigin};
+use serde::{Deserialize, Serialize};
+
+use crate::config::{CalibratorConfig, ConfigError, EstimatorKind};
+use crate::correction::m6_correction_rad;
+use crate::crlb::{CrlbAccumulator, CrlbRadar};
+use crate::earth::SiteGeometry;
+use crate::estimator::{BiasEstimate, BiasEstimator, EstimatorSample, RadarObservation, RunningMeanEstimator, WeightedEstimator};
+use crate::intersection::{reference_point, IntersectionFailure, Rule};
+use crate::sync::{Sample, SyncStats, Synchronizer};
+
+/// Why a synchronized sample was not used. Counted per reason, and per radar of the sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, thiserror::Error, Serialize, Deserialize)]
+pub enum SampleRejection {
+    #[error("a slant range does not reach the reported altitude")]
+    Unreachable,
+    #[error("range circles do not meet within the maximum M2 extension")]
+    NoIntersection,
+    #[error("degenerate geometry")]
+    Degenerate,
+    #[error("crossing angle below the configured minimum")]
+    LowCrossingAngle,
+    #[error("M6 correction larger than any alignment error (mis-association)")]
+    ImplausibleCorrection,
+    #[error("residual beyond the gate (mis-association)")]
+    ResidualGate,
+}
+
+impl SampleRejection {
+    pub const ALL: [SampleRejection; 6] = [
+        Self::Unreachable,
+        Self::NoIntersection,
+        Self::Degenerate,
+        Self::LowCrossingAngle,
+        Self::ImplausibleCorrection,
+        Self::ResidualGate,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Unreachable => "unreachable",
+            Self::NoIntersection => "no_intersection",
+            Self::Degenerate => "degenerate",
+            Self::LowCrossingAngle => "low_crossing_angle",
+            Self::ImplausibleCorrection => "implausible_correction",
+            Self::ResidualGate => "residual_gate",
+        }
+    }
+    pub fn index(self) -> usize {
+        Self::ALL.iter().position(|&r| r == self).unwrap_or(0)
+    }
+}
+
+impl From<IntersectionFailure> for SampleRejection {
+    fn from(f: IntersectionFailure) -> Self {
+        match f {
+            IntersectionFailure::Unreachable => Self::Unreachable,
+            IntersectionFailure::NoIntersection => Self::NoIntersection,
+            IntersectionFailure::Degenerate => Self::Degenerate,
+        }
+    }
+}
+
+/// Counters of everything the engine saw, by reason.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CalibratorStats {
+    pub plots_received: u64,
+    /// Passed validation and the order check.
+    pub plots_accepted: u64,
+    /// Accepted plots measured before a plot of another radar already processed
+    /// (the global order was violated; they are processed anyway).
+    pub plots_late: u64,
+    /// By [`PlotRejection::index`].
+    plot_rejections: [u64; PlotRejection::ALL.len()],
+    /// Plots missing according to sequence-number gaps, per radar (dense index).
+    pub plots_lost: Vec<u64>,
+    pub samples_formed: u64,
+    pub samples_used: u64,
+    /// By [`SampleRejection::index`].
+    sample_rejections: [u64; SampleRejection::ALL.len()],
+    /// Reference points by rule ([`Rule::index`]), whether or not the sample was used later.
+    rules: [u64; Rule::ALL.len()],
+    /// The synchronizer's counters.
+    pub sync: SyncStats,
+}
+
+impl CalibratorStats {
+    pub fn plots_rejected(&self, reason: PlotRejection) -> u64 {
+        self.plot_rejections[reason.index()]
+    }
+    pub fn plots_rejected_total(&self) -> u64 {
+        self.plot_rejections.iter().sum()
+    }
+    pub fn samples_rejected(&self, reason: SampleRejection) -> u64 {
+        self.sample_rejections[reason.index()]
+    }
+    pub fn samples_rejected_total(&self) -> u64 {
+        self.sample_rejections.iter().sum()
+    }
+    pub fn rule_count(&self, rule: Rule) -> u64 {
+        self.rules[rule.index()]
+    }
+    /// (name, count) of every plot rejection reason.
+    pub fn plot_rejection_counts(&self) -> Vec<(&'static str, u64)> {
+        PlotRejection::ALL.iter().map(|r| (r.name(), self.plot_rejections[r.index()])).collect()
+    }
+    /// (name, count) of every sample rejection reason.
+    pub fn sample_rejection_counts(&self) -> Vec<(&'static str, u64)> {
+        SampleRejection::ALL.iter().map(|r| (r.name(), self.sample_rejections[r.index()])).collect()
+    }
+    /// (name, count) of every rule.
+    pub fn rule_counts(&self) -> Vec<(&'static str, u64)> {
+        Rule::ALL.iter().map(|r| (r.name(), self.rules[r.index()])).collect()
+    }
+}
+
+/// What one call did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ProcessOutcome {
+    /// Samples completed and used by the estimators.
+    pub samples_used: u32,
+    /// Samples completed and rejected.
+    pub samples_rejected: u32,
+}
+
+impl ProcessOutcome {
+    fn add(&mut self, other: ProcessOutcome) {
+        self.samples_used += other.samples_used;
+        self.samples_rejected += other.samples_rejected;
+    }
+}
+
+/// One radar's current estimates, both estimators and the bound side by side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RadarEstimate {
+    pub radar_id: RadarId,
+    /// The method's recursive average of M6 corrections.
+    pub running_mean: BiasEstimate,
+    /// The inverse-covariance weighted estimator.
+    pub weighted: BiasEstimate,
+    /// √CRLB of the azimuth bias for the samples used, radians; `None` when unobservable.
+    pub crlb_sigma_rad: Option<f64>,
+    /// Which of the two is published ([`CalibratorConfig::estimator`]).
+    pub selected: EstimatorKind,
+    /// Samples the selected estimator used for this radar.
+    pub samples_used: u64,
+    /// Samples with this radar that were rejected.
+    pub samples_rejected: u64,
+    /// Of the selected estimator: `Unobservable` when it cannot give this radar a
+    /// correction with an uncertainty (no samples, a singular information matrix,
+    /// or the running mean with fewer than two samples); `Converged` with at least
+    /// the configured samples and σ at most the configured threshold; otherwise
+    /// `WarmingUp`.
+    pub state: CorrectionState,
+}
+
+impl RadarEstimate {
+    /// The selected estimator's estimate.
+    pub fn selected_estimate(&self) -> &BiasEstimate {
+        match self.selected {
+            EstimatorKind::RunningMean => &self.running_mean,
+            EstimatorKind::Weighted => &self.weighted,
+        }
+    }
+
+    /// The published form. A correction beyond the wire contract's bound
+    /// ([`boresight_wire::correction::MAX_AZIMUTH_CORRECTION_RAD`]) is not an
+    /// alignment error: it is published as unobservable (correction 0, σ ∞) rather
+    /// than clamped. NaN marks the missing CRLB and running-mean σ, as the wire
+    /// contract specifies.
+    pub fn to_correction(&self, epoch: u64, valid_from_utc_ns: i64) -> Correction {
+        let sel = self.selected_estimate();
+        let plausible = sel.correction_rad.abs() <= boresight_wire::correction::MAX_AZIMUTH_CORRECTION_RAD;
+        let (state, correction, sigma) = if self.state == CorrectionState::Unobservable || !plausible {
+            (CorrectionState::Unobservable, 0.0, f64::INFINITY)
+        } else {
+            (self.state, sel.correction_rad, sel.sigma_rad)
+        };
+        Correction {
+            epoch,
+            valid_from_utc_ns,
+            azimuth_correction_rad: correction,
+            azimuth_sigma_rad: sigma,
+            crlb_sigma_rad: self.crlb_sigma_rad.unwrap_or(f64::NAN),
+            running_mean_correction_rad: self.running_mean.correction_rad,
+            running_mean_sigma_rad: if self.running_mean.sigma_rad.is_finite() {
+                self.running_mean.sigma_rad
+            } else {
+                f64::NAN
+            },
+            range_correction_m: 0.0,
+            range_sigma_m: 0.0,
+            samples_used: self.samples_used,
+            samples_rejected: self.samples_rejected,
+            radar_id: self.radar_id,
+            state: state as u8,
+            range_valid: 0,
+            _reserved: 0,
+        }
+    }
+}
+
+/// Why a persisted state could not be restored.
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    #[error("state is not valid JSON for this version: {0}")]
+    Parse(#[from] serde_json::Error),
+    #[error("state format {found} is not the supported {supported}")]
+    Format { found: u32, supported: u32 },
+    #[error("state is inconsistent: {0}")]
+    Inconsistent(&'static str),
+    #[error("the radar sites or the system origin differ from the persisted state's")]
+    SitesChanged,
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+}
+
+/// The calibration engine (module documentation).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(into = "CalibratorState", try_from = "CalibratorState")]
+pub struct Calibrator {
+    config: CalibratorConfig,
+    sites: Vec<RadarSite>,
+    origin: SystemOrigin,
+    radar_set: RadarSet,
+    geometry: Vec<SiteGeometry>,
+    plane: Stereographic,
+    order: PlotOrderCheck,
+    /// Mirror of the order check's memory (it is not serialisable itself).
+    order_last: Vec<Option<(i64, u64)>>,
+    sync: Synchronizer,
+    running_mean: RunningMeanEstimator,
+    weighted: WeightedEstimator,
+    crlb: CrlbAccumulator,
+    samples_rejected: Vec<u64>,
+    last_sample_ns: Option<i64>,
+    stats: CalibratorStats,
+}
+
+impl Calibrator {
+    /// A fresh engine for these radars (any order; ids unique and non-zero), system
+    /// plane origin and configuration.
+    pub fn new(sites: Vec<RadarSite>, origin: SystemOrigin, config: CalibratorConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        if sites.is_empty() {
+            return Err(ConfigError::NoSites);
+        }
+        if sites.len() > boresight_wire::MAX_RADARS {
+            return Err(ConfigError::TooManySites);
+        }
+        let mut sites = sites;
+        sites.sort_by_key(|s| s.id);
+        for w in sites.windows(2) {
+            if w[0].id == w[1].id {
+                return Err(ConfigError::BadRadarId(w[0].id));
+            }
+        }
+        if let Some(s) = sites.iter().find(|s| s.id == 0) {
+            return Err(ConfigError::BadRadarId(s.id));
+        }
+        if !(origin.lat_deg.is_finite() && origin.lon_deg.is_finite() && origin.alt_m.is_finite() && origin.lat_deg.abs() < 90.0)
+        {
+            return Err(ConfigError::BadOrigin);
+        }
+        let plane = Stereographic::new(Geodetic::from_degrees(origin.lat_deg, origin.lon_deg, origin.alt_m));
+        let radar_set = RadarSet::new(sites.iter().map(|s| s.id));
+        let geometry = sites
+            .iter()
+            .enumerate()
+            .map(|(i, s)| SiteGeometry::new(i, s, &plane))
+            .collect::<Result<Vec<_>, _>>()?;
+        let n = sites.len();
+        Ok(Self {
+            order: PlotOrderCheck::new(&radar_set),
+            order_last: vec![None; n],
+            sync: Synchronizer::new(),
+            running_mean: RunningMeanEstimator::new(n),
+            weighted: WeightedEstimator::new(n, config.unobservable_rcond),
+            crlb: CrlbAccumulator::new(n),
+            samples_rejected: vec![0; n],
+            last_sample_ns: None,
+            stats: CalibratorStats { plots_lost: vec![0; n], ..Default::default() },
+            config,
+            sites,
+            origin,
+            radar_set,
+            geometry,
+            plane,
+        })
+    }
+
+    pub fn config(&self) -> &CalibratorConfig {
+        &self.config
+    }
+
+    /// The radar sites, sorted by id (the dense index order).
+    pub fn sites(&self) -> &[RadarSite] {
+        &self.sites
+    }
+
+    /// Measurement time of the newest sample used, UTC ns.
+    pub fn last_sample_utc_ns(&self) -> Option<i64> {
+        self.last_sample_ns
+    }
+
+    /// The newest measurement time seen, UTC ns.
+    pub fn now_utc_ns(&self) -> i64 {
+        self.sync.now_ns()
+    }
+
+    /// Processes one plot. Plots are expected in global measurement-time order
+    /// (each radar's in order, and across radars as the role's watermarks give
+    /// them). A plot corrected at its source (M7b) has its applied correction taken
+    /// out again first, so the engine always estimates the radar's raw alignment
+    /// error. Returns what the samples completed by this plot did, or why the plot
+    /// was rejected (counted in [`Calibrator::stats`]).
+    pub fn process_plot(&mut self, plot: &Plot) -> Result<ProcessOutcome, PlotRejection> {
+        self.stats.plots_received += 1;
+        if let Err(r) = plot.validate(&self.radar_set) {
+            self.stats.plot_rejections[r.index()] += 1;
+            return Err(r);
+        }
+        let Some(index) = self.radar_set.index_of(plot.radar_id) else {
+            self.stats.plot_rejections[PlotRejection::UnknownRadar.index()] += 1;
+            return Err(PlotRejection::UnknownRadar);
+        };
+        if let Err(r) = self.order.check(index, plot) {
+            self.stats.plot_rejections[r.index()] += 1;
+            return Err(r);
+        }
+        self.order_last[index] = Some((plot.measured_utc_ns, plot.sequence));
+        self.stats.plots_lost.clone_from(&self.order.gaps);
+        self.stats.plots_accepted += 1;
+        if plot.measured_utc_ns < self.sync.now_ns() {
+            self.stats.plots_late += 1;
+        }
+        let mut raw = *plot;
+        if raw.has(PlotFlags::CORRECTED_AT_SOURCE) {
+            raw.azimuth_rad = Azimuth::from_radians(raw.azimuth_rad - raw.applied_correction_rad).radians();
+        }
+        let samples = self.sync.push(&self.geometry, &self.config.sync, index, &raw);
+        Ok(self.process_samples(&samples))
+    }
+
+    /// Moves the clock to `t_ns` without a plot (every radar's watermark is past
+    /// it): samples still waiting for a radar that will not deliver are completed.
+    pub fn advance_to(&mut self, t_ns: i64) -> ProcessOutcome {
+        let samples = self.sync.advance_to(&self.geometry, &self.config.sync, t_ns);
+        self.process_samples(&samples)
+    }
+
+    /// End of every stream: completes all waiting samples with what they have.
+    pub fn flush(&mut self) -> ProcessOutcome {
+        let samples = self.sync.flush();
+        self.process_samples(&samples)
+    }
+
+    /// Both estimators, the bound and the state, per radar in id order.
+    pub fn estimates(&self) -> Vec<RadarEstimate> {
+        let rm = self.running_mean.estimates();
+        let w = self.weighted.estimates();
+        let crlb = self.crlb.sigmas(self.config.unobservable_rcond);
+        let conv = &self.config.convergence;
+        (0..self.sites.len())
+            .map(|i| {
+                let selected = self.config.estimator;
+                let sel = match selected {
+                    EstimatorKind::RunningMean => rm[i],
+                    EstimatorKind::Weighted => w[i],
+                };
+                let state = if !sel.observable || !sel.sigma_rad.is_finite() {
+                    CorrectionState::Unobservable
+                } else if sel.samples >= conv.min_samples && sel.sigma_rad <= conv.max_sigma_rad {
+                    CorrectionState::Converged
+                } else {
+                    CorrectionState::WarmingUp
+                };
+                RadarEstimate {
+                    radar_id: self.sites[i].id,
+                    running_mean: rm[i],
+                    weighted: w[i],
+                    crlb_sigma_rad: crlb[i],
+                    selected,
+                    samples_used: sel.samples,
+                    samples_rejected: self.samples_rejected[i],
+                    state,
+                }
+            })
+            .collect()
+    }
+
+    /// The correction table to publish at `epoch` (valid from the newest sample).
+    pub fn corrections(&self, epoch: u64) -> Vec<Correction> {
+        let t = self.last_sample_ns.unwrap_or(0);
+        self.estimates().iter().map(|e| e.to_correction(epoch, t)).collect()
+    }
+
+    /// All counters (a copy, with the synchronizer's included).
+    pub fn stats(&self) -> CalibratorStats {
+        let mut s = self.stats.clone();
+        s.sync = self.sync.stats.clone();
+        s
+    }
+
+    /// The whole state as JSON (for persistence).
+    pub fn to_state_json(&self) -> Result<String, StateError> {
+        Ok(serde_json::to_string(self)?)
+    }
+
+    /// Restores a state written by [`Calibrator::to_state_json`] for the same radar
+    /// sites and origin, continuing under `config` (which may differ from the
+    /// persisted one, e.g. another published estimator).
+    pub fn resume(
+        sites: Vec<RadarSite>,
+        origin: SystemOrigin,
+        config: CalibratorConfig,
+        state_json: &str,
+    ) -> Result<Self, StateError> {
+        config.validate()?;
+        let mut restored: Calibrator = serde_json::from_str(state_json)?;
+        let mut sites = sites;
+        sites.sort_by_key(|s| s.id);
+        if sites != restored.sites || origin != restored.origin {
+            return Err(StateError::SitesChanged);
+        }
+        restored.weighted.set_rcond(config.unobservable_rcond);
+        restored.config = config;
+        Ok(restored)
+    }
+
+    fn process_samples(&mut self, samples: &[Sample]) -> ProcessOutcome {
+        let mut out = ProcessOutcome::default();
+        for s in samples {
+            out.add(match self.process_sample(s) {
+                Ok(()) => ProcessOutcome { samples_used: 1, samples_rejected: 0 },
+                Err(r) => {
+                    self.stats.sample_rejections[r.index()] += 1;
+                    for m in &s.members {
+                        if let Some(c) = self.samples_rejected.get_mut(m.radar_index) {
+                            *c += 1;
+                        }
+                    }
+                    ProcessOutcome { samples_used: 0, samples_rejected: 1 }
+                }
+            });
+        }
+        out
+    }
+
+    /// M1–M6 for one sample, the gates, and the estimators' update.
+    fn process_sample(&mut self, s: &Sample) -> Result<(), SampleRejection> {
+        self.stats.samples_formed += 1;
+        let cfg = &self.config;
+        let max_age_ns = (cfg.intersection.track_max_age_s * 1e9) as i64;
+        let predicted = self.sync.predict_reference(s.key, s.t_ns, max_age_ns);
+        let rp = reference_point(&s.members, s.altitude_m, &self.geometry, &self.plane, predicted, &cfg.intersection)?;
+        self.stats.rules[rp.rule.index()] += 1;
+        if rp.crossing_angle_rad < cfg.min_crossing_angle_deg.to_radians() {
+            return Err(SampleRejection::LowCrossingAngle);
+        }
+        let q = rp.q;
+        let mut observations = Vec::with_capacity(s.members.len());
+        for m in &s.members {
+            let site = &self.geometry[m.radar_index];
+            let m6 = m6_correction_rad(site, &q, m.azimuth());
+            if !(m6.abs() <= cfg.max_correction_rad) {
+                return Err(SampleRejection::ImplausibleCorrection);
+            }
+            let (range_gradient, azimuth_gradient) = site.gradients_at(&q);
+            observations.push(RadarObservation {
+                radar_index: m.radar_index,
+                contributes: rp.contributing.contains(&m.radar_index),
+                m6_correction_rad: m6,
+                range_residual_m: m.slant_range_m - q.distance_m(&site.ecef),
+                azimuth_residual_rad: -m6,
+                range_gradient,
+                azimuth_gradient,
+                sigma_range_m: site.sigma_range_m,
+                sigma_azimuth_rad: site.sigma_azimuth_rad,
+            });
+        }
+        let sample = EstimatorSample { t_ns: s.t_ns, observations };
+        if cfg.residual_gate.enabled {
+            let sol = self.weighted.solution();
+            let warm = sample.observations.iter().all(|o| {
+                self.weighted.samples(o.radar_index) >= cfg.residual_gate.warmup_samples
+                    && sol.variance[o.radar_index].is_some()
+            });
+            if warm {
+                if let Some((d2, dof)) = self.weighted.normalized_residual(&sample, &sol.estimate) {
+                    if d2 > chi2_quantile(dof, cfg.residual_gate.probability) {
+                        return Err(SampleRejection::ResidualGate);
+                    }
+                }
+            }
+        }
+        let dt_s = self.last_sample_ns.map_or(0.0, |t| (s.t_ns - t) as f64 * 1e-9);
+        let decay = cfg.forgetting.decay(dt_s);
+        self.running_mean.update(&sample, decay);
+        self.weighted.update(&sample, decay);
+        let q_plane = self.plane.project(&q.to_geodetic());
+        let crlb_radars: Vec<CrlbRadar> = s
+            .members
+            .iter()
+            .map(|m| {
+                let g = &self.geometry[m.radar_index];
+                CrlbRadar {
+                    radar_index: m.radar_index,
+                    site: g.plane,
+                    sigma_range_m: g.sigma_range_m,
+                    sigma_azimuth_rad: g.sigma_azimuth_rad,
+                }
+            })
+            .collect();
+        self.crlb.update(&q_plane, &crlb_radars);
+        self.last_sample_ns = Some(self.last_sample_ns.map_or(s.t_ns, |t| t.max(s.t_ns)));
+        if rp.decided {
+            self.sync.record_reference(s.key, s.t_ns, &q);
+        }
+        self.stats.samples_used += 1;
+        Ok(())
+    }
+}
+
+/// The `p` quantile of the χ² distribution with an even number of degrees of
+/// freedom `dof` (the gate uses 2 and 4), by bisection on the closed-form survival
+/// function S(x) = e^{−x/2} Σ_{j<dof/2} (x/2)^j / j!.
+pub fn chi2_quantile(dof: usize, p: f64) -> f64 {
+    let k = (dof / 2).max(1);
+    let survival = |x: f64| {
+        let h = 0.5 * x;
+        let mut term = 1.0;
+        let mut sum = 1.0;
+        for j in 1..k {
+            term *= h / j as f64;
+            sum += term;
+        }
+        (-h).exp() * sum
+    };
+    let target = 1.0 - p;
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while survival(hi) > target && hi < 1e6 {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if survival(mid) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Serde mirror of a [`RadarSite`] (the wire type is not serialisable).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct SiteRecord {
+    id: RadarId,
+    name: String,
+    lat_deg: f64,
+    lon_deg: f64,
+    alt_m: f64,
+    sigma_range_m: f64,
+    sigma_azimuth_rad: f64,
+    scan_period_s: f64,
+    max_range_m: f64,
+}
+
+impl From<&RadarSite> for SiteRecord {
+    fn from(s: &RadarSite) -> Self {
+        Self {
+            id: s.id,
+            name: s.name.clone(),
+            lat_deg: s.lat_deg,
+            lon_deg: s.lon_deg,
+            alt_m: s.alt_m,
+            sigma_range_m: s.sigma_range_m,
+            sigma_azimuth_rad: s.sigma_azimuth_rad,
+            scan_period_s: s.scan_period_s,
+            max_range_m: s.max_range_m,
+        }
+    }
+}
+
+impl From<SiteRecord> for RadarSite {
+    fn from(s: SiteRecord) -> Self {
+        Self {
+            id: s.id,
+            name: s.name,
+            lat_deg: s.lat_deg,
+            lon_deg: s.lon_deg,
+            alt_m: s.alt_m,
+            sigma_range_m: s.sigma_range_m,
+            sigma_azimuth_rad: s.sigma_azimuth_rad,
+            scan_period_s: s.scan_period_s,
+            max_range_m: s.max_range_m,
+        }
+    }
+}
+
+/// Version of the persisted state's layout.
+pub const STATE_FORMAT: u32 = 1;
+
+/// The persisted form of a [`Calibrator`]: everything that is not derived from
+/// the sites, the origin and the configuration.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct CalibratorState {
+    format: u32,
+    config: CalibratorConfig,
+    sites: Vec<SiteRecord>,
+    origin: [f64; 3],
+    order_last: Vec<Option<(i64, u64)>>,
+    order_gaps: Vec<u64>,
+    sync: Synchronizer,
+    running_mean: RunningMeanEstimator,
+    weighted: WeightedEstimator,
+    crlb: CrlbAccumulator,
+    samples_rejected: Vec<u64>,
+    last_sample_ns: Option<i64>,
+    stats: CalibratorStats,
+}
+
+impl From<Calibrator> for CalibratorState {
+    fn from(c: Calibrator) -> Self {
+        Self {
+            format: STATE_FORMAT,
+            sites: c.sites.iter().map(SiteRecord::from).collect(),
+            origin: [c.origin.lat_deg, c.origin.lon_deg, c.origin.alt_m],
+            order_last: c.order_last,
+            order_gaps: c.order.gaps,
+            config: c.config,
+            sync: c.sync,
+            running_mean: c.running_mean,
+            weighted: c.weighted,
+            crlb: c.crlb,
+            samples_rejected: c.samples_rejected,
+            last_sample_ns: c.last_sample_ns,
+            stats: c.stats,
+        }
+    }
+}
+
+impl TryFrom<CalibratorState> for Calibrator {
+    type Error = StateError;
+    fn try_from(s: CalibratorState) -> Result<Self, StateError> {
+        if s.format != STATE_FORMAT {
+            return Err(StateError::Format { found: s.format, supported: STATE_FORMAT });
+        }
+        let origin = SystemOrigin { lat_deg: s.origin[0], lon_deg: s.origin[1], alt_m: s.origin[2] };
+        let sites: Vec<RadarSite> = s.sites.into_iter().map(RadarSite::from).collect();
+        let mut c = Calibrator::new(sites, origin, s.config)?;
+        let n = c.sites.len();
+        if s.order_last.len() != n
+            || s.order_gaps.len() != n
+            || s.samples_rejected.len() != n
+            || s.stats.plots_lost.len() != n
+            || !s.running_mean.is_consistent(n)
+            || !s.weighted.is_consistent(n)
+            || !s.crlb.is_consistent(n)
+            || !s.sync.is_consistent(n)
+        {
+            return Err(StateError::Inconsistent("per-radar arrays do not match the sites"));
+        }
+        // Replay each radar's last accepted plot into a fresh order check, then restore the gap counts.
+        for (i, last) in s.order_last.iter().enumerate() {
+            if let Some((t, seq)) = *last {
+                let p = Plot { measured_utc_ns: t, sequence: seq, ..Plot::default() };
+                c.order.check(i, &p).map_err(|_| StateError::Inconsistent("order state"))?;
+            }
+        }
+        c.order.gaps = s.order_gaps;
+        c.order_last = s.order_last;
+        c.sync = s.sync;
+        c.running_mean = s.running_mean;
+        c.weighted = s.weighted;
+        c.crlb = s.crlb;
+        c.samples_rejected = s.samples_rejected;
+        c.last_sample_ns = s.last_sample_ns;
+        c.stats = s.stats;
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chi2_quantiles_match_tables() {
+        assert!((chi2_quantile(2, 0.99) - 9.2103).abs() < 1e-3);
+        assert!((chi2_quantile(2, 0.999) - 13.8155).abs() < 1e-3);
+        assert!((chi2_quantile(4, 0.999) - 18.4668).abs() < 1e-3);
+    }
+}

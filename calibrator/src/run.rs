@@ -1,0 +1,305 @@
+//! The calibrator role's process shell around [`Calibrator`]: plots of all
+//! radars in measurement-time order behind the per-radar watermarks (so the
+//! result is identical on every run of a scenario and seed), a correction
+//! table published at a configured period of measurement time and whenever
+//! an estimate moves by more than a fraction of its σ, on a service whose
+//! history gives a late-joining subscriber the current table at once; the
+//! engine's whole state persisted atomically (temporary file + rename) at
+//! every publication, and resumed from on restart.
+
+use crate::{Calibrator, CalibratorConfig, EstimatorKind, StateError};
+use boresight_wire::consumer::{Delivery, IntakeEnd, IntakeStats, PlotIntake, PlotSink};
+use boresight_wire::services::{CorrectionPublisher, Notifier, ServiceError, Services, CORRECTIONS_SERVICE};
+use boresight_wire::{monotonic_ns, Correction, CorrectionHeader, Plot, RadarSet, RadarSite, SystemOrigin};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// What one calibrator process does.
+#[derive(Debug, Clone)]
+pub struct CalibratorRoleConfig {
+    pub prefix: String,
+    pub sites: Vec<RadarSite>,
+    pub origin: SystemOrigin,
+    pub engine: CalibratorConfig,
+    /// Where the state is persisted; resumed from when it exists.
+    pub state_path: Option<PathBuf>,
+    /// Publish at least this often, in measurement time.
+    pub publish_period_s: f64,
+    /// Publish also when an estimate moved by more than this fraction of its σ ...
+    pub publish_sigma_fraction: f64,
+    /// ... but not more often than this, in measurement time.
+    pub min_publish_interval_s: f64,
+    /// A silent radar holds the others back at most this long (wall time).
+    pub max_wait: Duration,
+}
+
+impl CalibratorRoleConfig {
+    pub fn new(prefix: &str, sites: Vec<RadarSite>, origin: SystemOrigin) -> Self {
+        Self {
+            prefix: prefix.to_string(),
+            sites,
+            origin,
+            engine: CalibratorConfig::default(),
+            state_path: None,
+            publish_period_s: 10.0,
+            publish_sigma_fraction: 0.5,
+            min_publish_interval_s: 1.0,
+            max_wait: Duration::from_secs(10),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CalibratorRoleError {
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+    #[error(transparent)]
+    Config(#[from] crate::ConfigError),
+    #[error("cannot resume from {path}: {source}")]
+    Resume { path: String, source: StateError },
+    #[error("cannot read state {path}: {cause}")]
+    ReadState { path: String, cause: String },
+    #[error("cannot persist state to {path}: {cause}")]
+    Persist { path: String, cause: String },
+    #[error("cannot publish corrections: {0}")]
+    Publish(String),
+}
+
+/// One radar's result, as the demo report gives it (degrees; bias = −correction).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstimateReport {
+    pub id: u16,
+    /// The configured estimator's bias estimate and σ.
+    pub estimated_azimuth_bias_deg: f64,
+    pub estimated_sigma_deg: f64,
+    pub crlb_sigma_deg: Option<f64>,
+    pub estimator: String,
+    pub weighted_bias_deg: f64,
+    pub weighted_sigma_deg: f64,
+    pub running_mean_bias_deg: f64,
+    pub running_mean_sigma_deg: Option<f64>,
+    pub samples: u64,
+    pub samples_rejected: u64,
+    pub state: String,
+}
+
+/// What the calibrator reports when it ends.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CalibratorReport {
+    pub ended: String,
+    pub resumed: bool,
+    pub epochs_published: u64,
+    pub last_epoch: u64,
+    pub radars: Vec<EstimateReport>,
+    pub plots_received: u64,
+    pub plots_accepted: u64,
+    pub plots_rejected: u64,
+    pub plots_rejected_by_reason: Vec<(String, u64)>,
+    pub plots_published_by_radars: u64,
+    pub lost: u64,
+    pub samples_used: u64,
+    pub samples_rejected_by_reason: Vec<(String, u64)>,
+    pub rules: Vec<(String, u64)>,
+    pub wall_s: f64,
+}
+
+struct Shell {
+    engine: Calibrator,
+    publisher: CorrectionPublisher,
+    notifier: Notifier,
+    state_path: Option<PathBuf>,
+    epoch: u64,
+    epochs_published: u64,
+    last_published_utc_ns: Option<i64>,
+    last_table: Vec<Correction>,
+    period_ns: i64,
+    min_interval_ns: i64,
+    sigma_fraction: f64,
+    failure: Option<CalibratorRoleError>,
+}
+
+impl Shell {
+    fn due(&self) -> bool {
+        let now = self.engine.now_utc_ns();
+        let Some(last) = self.last_published_utc_ns else { return self.engine.last_sample_utc_ns().is_some() };
+        if now - last >= self.period_ns {
+            return true;
+        }
+        if now - last < self.min_interval_ns {
+            return false;
+        }
+        let table = self.engine.corrections(self.epoch + 1);
+        table.iter().zip(&self.last_table).any(|(new, old)| {
+            new.state != old.state
+                || (new.azimuth_correction_rad - old.azimuth_correction_rad).abs()
+                    > self.sigma_fraction * old.azimuth_sigma_rad.min(new.azimuth_sigma_rad)
+        })
+    }
+
+    fn publish(&mut self) -> Result<(), CalibratorRoleError> {
+        self.epoch += 1;
+        let table = self.engine.corrections(self.epoch);
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(table.len())
+            .map_err(|e| CalibratorRoleError::Publish(format!("{e:?}")))?;
+        *sample.user_header_mut() = CorrectionHeader {
+            epoch: self.epoch,
+            published_mono_ns: monotonic_ns(),
+            count: table.len() as u32,
+            _reserved: 0,
+        };
+        let sample = sample.write_from_fn(|i| table[i]);
+        sample.send().map_err(|e| CalibratorRoleError::Publish(format!("{e:?}")))?;
+        self.notifier.notify().map_err(|e| CalibratorRoleError::Publish(format!("notify: {e:?}")))?;
+        self.epochs_published += 1;
+        self.last_published_utc_ns = Some(self.engine.now_utc_ns());
+        self.last_table = table;
+        if let Some(path) = &self.state_path {
+            persist(path, &self.engine, self.epoch)?;
+        }
+        Ok(())
+    }
+}
+
+impl PlotSink for Shell {
+    fn plots(&mut self, plots: &[Plot]) {
+        for p in plots {
+            // Rejections are counted by the engine.
+            let _ = self.engine.process_plot(p);
+        }
+        if self.failure.is_none() && self.due() {
+            if let Err(e) = self.publish() {
+                self.failure = Some(e);
+            }
+        }
+    }
+}
+
+/// The persisted file: the engine's state and the last epoch.
+#[derive(Serialize, Deserialize)]
+struct Persisted {
+    epoch: u64,
+    engine: serde_json::Value,
+}
+
+/// Writes the state atomically: a reader (or a restart) sees the old or the new file, never half of one.
+fn persist(path: &Path, engine: &Calibrator, epoch: u64) -> Result<(), CalibratorRoleError> {
+    let err = |cause: String| CalibratorRoleError::Persist { path: path.display().to_string(), cause };
+    let engine_json = engine.to_state_json().map_err(|e| err(e.to_string()))?;
+    let value: serde_json::Value = serde_json::from_str(&engine_json).map_err(|e| err(e.to_string()))?;
+    let text = serde_json::to_string(&Persisted { epoch, engine: value }).map_err(|e| err(e.to_string()))?;
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).map_err(|e| err(e.to_string()))?;
+    std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+fn load(cfg: &CalibratorRoleConfig) -> Result<(Calibrator, u64, bool), CalibratorRoleError> {
+    if let Some(path) = &cfg.state_path {
+        if path.exists() {
+            let shown = path.display().to_string();
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| CalibratorRoleError::ReadState { path: shown.clone(), cause: e.to_string() })?;
+            let persisted: Persisted = serde_json::from_str(&text)
+                .map_err(|e| CalibratorRoleError::Resume { path: shown.clone(), source: StateError::Parse(e) })?;
+            let engine = Calibrator::resume(
+                cfg.sites.clone(),
+                cfg.origin,
+                cfg.engine.clone(),
+                &persisted.engine.to_string(),
+            )
+            .map_err(|source| CalibratorRoleError::Resume { path: shown, source })?;
+            return Ok((engine, persisted.epoch, true));
+        }
+    }
+    Ok((Calibrator::new(cfg.sites.clone(), cfg.origin, cfg.engine.clone())?, 0, false))
+}
+
+/// Runs the calibrator until every radar's stream ended, or SIGINT/SIGTERM.
+pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRoleError> {
+    let started = Instant::now();
+    let (engine, epoch, resumed) = load(cfg)?;
+    let services = Services::open(&cfg.prefix, "calibrator")?;
+    let radars = RadarSet::new(cfg.sites.iter().map(|s| s.id));
+    let mut intake = PlotIntake::new(&services, radars, Delivery::Deterministic { max_wait: cfg.max_wait })?;
+    let publisher = services.correction_publisher()?;
+    let notifier = services.notifier(&services.corrections_event, CORRECTIONS_SERVICE)?;
+    let mut shell = Shell {
+        last_table: engine.corrections(epoch),
+        engine,
+        publisher,
+        notifier,
+        state_path: cfg.state_path.clone(),
+        epoch,
+        epochs_published: 0,
+        last_published_utc_ns: None,
+        period_ns: (cfg.publish_period_s * 1e9) as i64,
+        min_interval_ns: (cfg.min_publish_interval_s * 1e9) as i64,
+        sigma_fraction: cfg.publish_sigma_fraction,
+        failure: None,
+    };
+    let end = intake.run(&mut shell)?;
+    if let Some(e) = shell.failure.take() {
+        return Err(e);
+    }
+    if end == IntakeEnd::AllStreamsEnded {
+        shell.engine.flush();
+    }
+    shell.publish()?;
+    Ok(report(&shell, &intake.stats(), end, resumed, started.elapsed().as_secs_f64()))
+}
+
+fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, resumed: bool, wall_s: f64) -> CalibratorReport {
+    let stats = shell.engine.stats();
+    let deg = f64::to_degrees;
+    let radars = shell
+        .engine
+        .estimates()
+        .iter()
+        .map(|e| {
+            let sel = e.selected_estimate();
+            EstimateReport {
+                id: e.radar_id,
+                estimated_azimuth_bias_deg: -deg(sel.correction_rad),
+                estimated_sigma_deg: deg(sel.sigma_rad),
+                crlb_sigma_deg: e.crlb_sigma_rad.map(deg),
+                estimator: match e.selected {
+                    EstimatorKind::RunningMean => "running-mean".into(),
+                    EstimatorKind::Weighted => "weighted".into(),
+                },
+                weighted_bias_deg: -deg(e.weighted.correction_rad),
+                weighted_sigma_deg: deg(e.weighted.sigma_rad),
+                running_mean_bias_deg: -deg(e.running_mean.correction_rad),
+                running_mean_sigma_deg: e.running_mean.sigma_rad.is_finite().then(|| deg(e.running_mean.sigma_rad)),
+                samples: e.samples_used,
+                samples_rejected: e.samples_rejected,
+                state: e.state.name().into(),
+            }
+        })
+        .collect();
+    let own = |v: Vec<(&'static str, u64)>| v.into_iter().map(|(k, n)| (k.to_string(), n)).collect::<Vec<_>>();
+    let mut rejected = own(intake.rejected_by_reason());
+    rejected.extend(own(stats.plot_rejection_counts()).into_iter().filter(|(_, n)| *n > 0));
+    CalibratorReport {
+        ended: match end {
+            IntakeEnd::AllStreamsEnded => "all_streams_ended".into(),
+            IntakeEnd::Terminated => "terminated".into(),
+        },
+        resumed,
+        epochs_published: shell.epochs_published,
+        last_epoch: shell.epoch,
+        radars,
+        plots_received: intake.plots_received,
+        plots_accepted: stats.plots_accepted,
+        plots_rejected: intake.rejected_total() + stats.plots_rejected_total(),
+        plots_rejected_by_reason: rejected,
+        plots_published_by_radars: intake.published_total(),
+        lost: intake.lost(),
+        samples_used: shell.engine.estimates().iter().map(|e| e.samples_used).max().unwrap_or(0),
+        samples_rejected_by_reason: own(stats.sample_rejection_counts()).into_iter().filter(|(_, n)| *n > 0).collect(),
+        rules: own(stats.rule_counts()),
+        wall_s,
+    }
+}

@@ -1,0 +1,646 @@
+//! Synchronized samples: one aircraft seen by two or three radars at one instant
+//! (issue 3, item 1; method.md, "what the source leaves open": "same time" and
+//! "same target").
+//!
+//! # Same target
+//! A plot belongs to the aircraft of its Mode S address; without one, to the
+//! aircraft of its discrete Mode 3/A code (the non-discrete codes 0000, 1200, 2000
+//! and 7000 are shared by many aircraft and ignored; a code seen together with a
+//! Mode S address is an alias of that address); without either, to the radar's own
+//! track number if it has been associated before, and otherwise by a gate: the
+//! aircraft whose other radars' plots, extrapolated to the plot's time, lie within
+//! [`SyncConfig::association_gate_m`]. Two aircraft inside the gate make the plot
+//! ambiguous: it is counted and not used. No aircraft inside it starts a new,
+//! anonymous one.
+//!
+//! # Same time
+//! Radars rotate independently, so a *reference plot* is chosen and the other
+//! radars' plots are brought to its time:
+//! - the reference plots of an aircraft are those of the radar with the **longest
+//!   scan period** among the radars currently seeing it (ties: the lowest radar
+//!   id); the faster radars are interpolated, over their shorter gaps. Each plot of
+//!   the reference radar makes at most one sample, and no plot is the reference of
+//!   one sample and an interpolated member of another, so samples do not reuse the
+//!   same measurement as two independent ones;
+//! - another radar's plot is interpolated between its two consecutive plots of the
+//!   aircraft that bracket the reference time, **linearly in that radar's own local
+//!   east-north-up frame** (each plot placed there from slant range, azimuth and the
+//!   reported altitude; straight flight is a straight line there, up to the earth's
+//!   curvature of the path, ~2 cm over a 4 s scan at 250 m/s), then turned back into
+//!   that radar's slant range and azimuth. The radar's alignment error is a rotation
+//!   about its own vertical, which commutes with interpolation in its own frame, so
+//!   the interpolated azimuth carries exactly the radar's bias. Range and azimuth are
+//!   never interpolated separately;
+//! - the two plots may be at most [`SyncConfig::max_gap_scans`] scans of that
+//!   radar apart; the sample waits for the radar's next plot at most that long and
+//!   then goes ahead without it;
+//! - a sample holds at most three radars (the method's rules know two and three):
+//!   with more, the reference and the two members with the shortest interpolation
+//!   gaps.
+//!
+//! [`SyncMode::Simultaneous`] instead takes plots measured within a tolerance of
+//! each other as they are, for scenarios whose radars see each aircraft at the same
+//! instants, so the error interpolation adds can be measured against it.
+//!
+//! Input order: plots come in global measurement-time order (the calibrator role
+//! orders them behind per-radar watermarks). The synchronizer's clock is the newest
+//! measurement time it has seen; [`Synchronizer::advance_to`] moves it without a plot.
+
+use std::collections::{BTreeMap, VecDeque};
+
+use boresight_geo::{polar_from_enu, Azimuth, Ecef, Enu};
+use boresight_wire::{Plot, PlotFlags};
+use serde::{Deserialize, Serialize};
+
+use crate::config::{SyncConfig, SyncMode};
+use crate::earth::SiteGeometry;
+
+/// Which aircraft a plot belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum AircraftKey {
+    ModeS(u32),
+    Mode3A(u16),
+    /// Associated by the gate; numbered in order of creation.
+    Anonymous(u64),
+}
+
+/// One radar's measurement of the aircraft at the sample's time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SampleMeasurement {
+    /// Dense radar index.
+    pub radar_index: usize,
+    /// Slant range, metres (interpolated or as measured).
+    pub slant_range_m: f64,
+    /// Azimuth as measured (biased), radians in [0, 2π).
+    pub azimuth_rad: f64,
+    /// True when interpolated between two plots.
+    pub interpolated: bool,
+    /// Time between the two interpolated plots, seconds (0 when not interpolated).
+    pub gap_s: f64,
+}
+
+impl SampleMeasurement {
+    pub fn azimuth(&self) -> Azimuth {
+        Azimuth::from_radians(self.azimuth_rad)
+    }
+}
+
+/// A synchronized sample: 2 or 3 radars' measurements of one aircraft at `t_ns`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// The reference plot's measurement time, UTC ns.
+    pub t_ns: i64,
+    pub key: AircraftKey,
+    /// The reference plot's reported altitude, metres above the ellipsoid.
+    pub altitude_m: f64,
+    /// The reference plot first, then the others.
+    pub members: Vec<SampleMeasurement>,
+}
+
+/// One plot of an aircraft as a radar's track history keeps it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrackPlot {
+    pub t_ns: i64,
+    pub slant_range_m: f64,
+    pub azimuth_rad: f64,
+    pub altitude_m: f64,
+    /// The measured position in the radar's own east-north-up frame, metres.
+    pub enu_m: [f64; 3],
+}
+
+impl TrackPlot {
+    /// Places a measurement (slant range, azimuth, reported altitude) in the
+    /// radar's own frame; `None` when the range cannot reach the altitude.
+    pub fn from_measurement(
+        site: &SiteGeometry,
+        t_ns: i64,
+        slant_range_m: f64,
+        azimuth: Azimuth,
+        altitude_m: f64,
+    ) -> Option<Self> {
+        let p = site.position_at_altitude(slant_range_m, azimuth, altitude_m).ok()?;
+        let e = site.enu_of(&p);
+        Some(Self {
+            t_ns,
+            slant_range_m,
+            azimuth_rad: azimuth.radians(),
+            altitude_m,
+            enu_m: [e.east_m, e.north_m, e.up_m],
+        })
+    }
+
+    fn enu(&self) -> Enu {
+        Enu { east_m: self.enu_m[0], north_m: self.enu_m[1], up_m: self.enu_m[2] }
+    }
+
+    fn ecef(&self, site: &SiteGeometry) -> Ecef {
+        site.frame.ecef_from_enu(&self.enu())
+    }
+}
+
+/// A radar's measurement brought to another time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InterpolatedMeasurement {
+    pub slant_range_m: f64,
+    pub azimuth: Azimuth,
+}
+
+/// The radar's measurement at `t_ns`, interpolated linearly between two of its
+/// plots in its own east-north-up frame (exact for straight flight in that
+/// frame). `None` unless `before.t_ns ≤ t_ns ≤ after.t_ns`.
+pub fn interpolate(before: &TrackPlot, after: &TrackPlot, t_ns: i64) -> Option<InterpolatedMeasurement> {
+    if !(before.t_ns <= t_ns && t_ns <= after.t_ns) {
+        return None;
+    }
+    let span = (after.t_ns - before.t_ns) as f64;
+    let alpha = if span > 0.0 { (t_ns - before.t_ns) as f64 / span } else { 0.0 };
+    let lerp = |k: usize| before.enu_m[k] + alpha * (after.enu_m[k] - before.enu_m[k]);
+    let polar = polar_from_enu(&Enu { east_m: lerp(0), north_m: lerp(1), up_m: lerp(2) });
+    Some(InterpolatedMeasurement { slant_range_m: polar.slant_range_m, azimuth: polar.azimuth })
+}
+
+/// Counters of the synchronizer.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SyncStats {
+    /// Valid plots without a flight level: slant range cannot be reduced, not used.
+    pub plots_without_altitude: u64,
+    /// Plots whose slant range cannot reach the reported altitude.
+    pub plots_unreachable: u64,
+    /// Plots associated by the gate (no usable identity).
+    pub plots_gated: u64,
+    /// Plots with two aircraft inside the gate: not used.
+    pub plots_ambiguous: u64,
+    /// Measurements interpolated to a reference time.
+    pub interpolations: u64,
+    /// Measurements taken as they are (same time as the reference).
+    pub simultaneous: u64,
+    /// A radar's next plot came more than the maximum gap after its previous one.
+    pub gaps_too_long: u64,
+    /// A radar the sample waited for sent no plot of the aircraft in time.
+    pub waits_expired: u64,
+    /// Reference plots no other radar could be synchronized with.
+    pub references_without_partner: u64,
+    pub samples_two_radars: u64,
+    pub samples_three_radars: u64,
+    /// Aircraft forgotten after a long silence.
+    pub aircraft_purged: u64,
+}
+
+/// A reference plot waiting for the other radars' next plots.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Pending {
+    t_ns: i64,
+    reference: SampleMeasurement,
+    altitude_m: f64,
+    waiting: Vec<usize>,
+    collected: Vec<SampleMeasurement>,
+    deadline_ns: i64,
+}
+
+/// What the synchronizer keeps of one aircraft.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct AircraftTrack {
+    /// Per radar index, the last two plots, oldest first.
+    per_radar: Vec<VecDeque<TrackPlot>>,
+    pending: Vec<Pending>,
+    last_seen_ns: i64,
+    /// Reference points of used samples (t, ECEF), oldest first: the track history M1 predicts from.
+    references: VecDeque<(i64, [f64; 3])>,
+}
+
+impl AircraftTrack {
+    fn new(radars: usize) -> Self {
+        Self { per_radar: vec![VecDeque::new(); radars], pending: Vec::new(), last_seen_ns: 0, references: VecDeque::new() }
+    }
+}
+
+/// Mode 3/A codes shared by many aircraft (conspicuity / VFR / not assigned).
+const NON_DISCRETE_3A: [u16; 4] = [0o0000, 0o1200, 0o2000, 0o7000];
+const PLOTS_KEPT: usize = 2;
+
+/// Forms synchronized samples from plots (see the module documentation).
+/// Serialisable: it is part of the calibrator's persisted state.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Synchronizer {
+    #[serde(with = "map_as_pairs")]
+    aircraft: BTreeMap<AircraftKey, AircraftTrack>,
+    /// Mode 3/A code → Mode S address seen together with it.
+    mode3a_alias: BTreeMap<u16, u32>,
+    #[serde(with = "map_as_pairs")]
+    track_numbers: BTreeMap<(usize, u16), AircraftKey>,
+    next_anonymous: u64,
+    now_ns: i64,
+    pub stats: SyncStats,
+}
+
+fn max_gap_ns(site: &SiteGeometry, cfg: &SyncConfig) -> i64 {
+    (cfg.max_gap_scans * site.scan_period_s * 1e9).round() as i64
+}
+
+impl Synchronizer {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The newest measurement time seen, UTC ns.
+    pub fn now_ns(&self) -> i64 {
+        self.now_ns
+    }
+
+    /// Aircraft currently held.
+    pub fn aircraft_count(&self) -> usize {
+        self.aircraft.len()
+    }
+
+    /// True when every aircraft keeps one history per radar and every index is in
+    /// range (a restored state is checked before use).
+    pub fn is_consistent(&self, radars: usize) -> bool {
+        self.aircraft.values().all(|t| {
+            t.per_radar.len() == radars
+                && t.pending.iter().all(|p| {
+                    p.reference.radar_index < radars
+                        && p.waiting.iter().all(|&r| r < radars)
+                        && p.collected.iter().all(|c| c.radar_index < radars)
+                })
+        }) && self.track_numbers.keys().all(|&(r, _)| r < radars)
+    }
+
+    /// Takes one valid plot of radar `radar` (dense index into `sites`) and returns
+    /// the samples that are complete now, ordered by (time, aircraft).
+    pub fn push(&mut self, sites: &[SiteGeometry], cfg: &SyncConfig, radar: usize, plot: &Plot) -> Vec<Sample> {
+        let mut out = Vec::new();
+        let t = plot.measured_utc_ns;
+        self.now_ns = self.now_ns.max(t);
+        if let Some(site) = sites.get(radar) {
+            match plot.altitude_m() {
+                None => self.stats.plots_without_altitude += 1,
+                Some(alt) => {
+                    let az = Azimuth::from_radians(plot.azimuth_rad);
+                    match TrackPlot::from_measurement(site, t, plot.slant_range_m, az, alt) {
+                        None => self.stats.plots_unreachable += 1,
+                        Some(tp) => {
+                            if let Some(key) = self.associate(sites, cfg, radar, plot, &tp) {
+                                self.add_plot(sites, cfg, key, radar, tp, &mut out);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        self.expire(&mut out);
+        self.purge(sites, cfg);
+        out.sort_by_key(|s| (s.t_ns, s.key));
+        out
+    }
+
+    /// Moves the clock to `t_ns` (a watermark: nothing older will come) and returns
+    /// the samples whose wait has expired.
+    pub fn advance_to(&mut self, sites: &[SiteGeometry], cfg: &SyncConfig, t_ns: i64) -> Vec<Sample> {
+        let mut out = Vec::new();
+        self.now_ns = self.now_ns.max(t_ns);
+        self.expire(&mut out);
+        self.purge(sites, cfg);
+        out.sort_by_key(|s| (s.t_ns, s.key));
+        out
+    }
+
+    /// Completes every waiting sample with what it has (end of stream).
+    pub fn flush(&mut self) -> Vec<Sample> {
+        let mut out = Vec::new();
+        for (&key, track) in self.aircraft.iter_mut() {
+            for p in std::mem::take(&mut track.pending) {
+                self.stats.waits_expired += p.waiting.len() as u64;
+                finish(&mut self.stats, key, p, &mut out);
+            }
+        }
+        out.sort_by_key(|s| (s.t_ns, s.key));
+        out
+    }
+
+    /// The position the aircraft's track history predicts at `t_ns` (M1): linear
+    /// extrapolation of its last two reference points, or the last one alone; none
+    /// when the newest is older than `max_age_ns`.
+    pub fn predict_reference(&self, key: AircraftKey, t_ns: i64, max_age_ns: i64) -> Option<Ecef> {
+        let refs = &self.aircraft.get(&key)?.references;
+        let &(t1, p1) = refs.back()?;
+        if t_ns - t1 > max_age_ns {
+            return None;
+        }
+        let p = match refs.len() {
+            n if n >= 2 => {
+                let (t0, p0) = refs[n - 2];
+                let f = if t1 > t0 { (t_ns - t1) as f64 / (t1 - t0) as f64 } else { 0.0 };
+                [p1[0] + f * (p1[0] - p0[0]), p1[1] + f * (p1[1] - p0[1]), p1[2] + f * (p1[2] - p0[2])]
+            }
+            _ => p1,
+        };
+        Some(Ecef { x_m: p[0], y_m: p[1], z_m: p[2] })
+    }
+
+    /// Remembers a decided reference point of a used sample (the track history).
+    pub fn record_reference(&mut self, key: AircraftKey, t_ns: i64, q: &Ecef) {
+        if let Some(track) = self.aircraft.get_mut(&key) {
+            track.references.push_back((t_ns, [q.x_m, q.y_m, q.z_m]));
+            while track.references.len() > 2 {
+                track.references.pop_front();
+            }
+        }
+    }
+
+    /// "Same target" (module documentation). `None`: ambiguous, not used.
+    fn associate(
+        &mut self,
+        sites: &[SiteGeometry],
+        cfg: &SyncConfig,
+        radar: usize,
+        plot: &Plot,
+        tp: &TrackPlot,
+    ) -> Option<AircraftKey> {
+        let code = (plot.has(PlotFlags::MODE_3A_VALID) && !NON_DISCRETE_3A.contains(&plot.mode_3a))
+            .then_some(plot.mode_3a);
+        if plot.has(PlotFlags::MODE_S_VALID) {
+            if let Some(code) = code {
+                self.mode3a_alias.insert(code, plot.mode_s_address);
+            }
+            return Some(AircraftKey::ModeS(plot.mode_s_address));
+        }
+        if let Some(code) = code {
+            if let Some(&addr) = self.mode3a_alias.get(&code) {
+                if self.aircraft.contains_key(&AircraftKey::ModeS(addr)) {
+                    return Some(AircraftKey::ModeS(addr));
+                }
+            }
+            return Some(AircraftKey::Mode3A(code));
+        }
+        let track_number = plot.has(PlotFlags::TRACK_NUMBER_VALID).then_some((radar, plot.track_number));
+        if let Some(tn) = track_number {
+            if let Some(&key) = self.track_numbers.get(&tn) {
+                if self.aircraft.contains_key(&key) {
+                    return Some(key);
+                }
+            }
+        }
+        self.stats.plots_gated += 1;
+        let site = &sites[radar];
+        let pos = tp.ecef(site);
+        let t = tp.t_ns;
+        let mut inside = Vec::new();
+        for (&key, track) in &self.aircraft {
+            // This radar saw that aircraft in this scan already: it is another one.
+            let half_scan = (0.5 * site.scan_period_s * 1e9) as i64;
+            if track.per_radar[radar].back().is_some_and(|last| t - last.t_ns < half_scan) {
+                continue;
+            }
+            let mut best = f64::INFINITY;
+            for (q, plots) in track.per_radar.iter().enumerate() {
+                let Some(last) = plots.back() else { continue };
+                if t - last.t_ns > max_gap_ns(&sites[q], cfg) {
+                    continue;
+                }
+                let mut enu = last.enu_m;
+                if plots.len() >= 2 && last.t_ns > plots[0].t_ns {
+                    let f = (t - last.t_ns) as f64 / (last.t_ns - plots[0].t_ns) as f64;
+                    for (k, v) in enu.iter_mut().enumerate() {
+                        *v += f * (last.enu_m[k] - plots[0].enu_m[k]);
+                    }
+                }
+                let predicted =
+                    sites[q].frame.ecef_from_enu(&Enu { east_m: enu[0], north_m: enu[1], up_m: enu[2] });
+                best = best.min(predicted.distance_m(&pos));
+            }
+            if best <= cfg.association_gate_m {
+                inside.push(key);
+            }
+        }
+        let key = match inside.as_slice() {
+            [] => {
+                self.next_anonymous += 1;
+                AircraftKey::Anonymous(self.next_anonymous)
+            }
+            [key] => *key,
+            _ => {
+                self.stats.plots_ambiguous += 1;
+                return None;
+            }
+        };
+        if let Some(tn) = track_number {
+            self.track_numbers.insert(tn, key);
+        }
+        Some(key)
+    }
+
+    fn add_plot(
+        &mut self,
+        sites: &[SiteGeometry],
+        cfg: &SyncConfig,
+        key: AircraftKey,
+        radar: usize,
+        tp: TrackPlot,
+        out: &mut Vec<Sample>,
+    ) {
+        let n = sites.len();
+        let track = self.aircraft.entry(key).or_insert_with(|| AircraftTrack::new(n));
+        track.last_seen_ns = track.last_seen_ns.max(tp.t_ns);
+        let direct = SampleMeasurement {
+            radar_index: radar,
+            slant_range_m: tp.slant_range_m,
+            azimuth_rad: tp.azimuth_rad,
+            interpolated: false,
+            gap_s: 0.0,
+        };
+        let stats = &mut self.stats;
+        match cfg.mode {
+            SyncMode::Interpolate => {
+                let prev = track.per_radar[radar].back().copied();
+                let gap = max_gap_ns(&sites[radar], cfg);
+                for p in track.pending.iter_mut() {
+                    let Some(pos) = p.waiting.iter().position(|&r| r == radar) else { continue };
+                    if tp.t_ns < p.t_ns {
+                        continue;
+                    }
+                    p.waiting.remove(pos);
+                    if tp.t_ns == p.t_ns {
+                        stats.simultaneous += 1;
+                        p.collected.push(direct);
+                        continue;
+                    }
+                    match prev.filter(|q| q.t_ns <= p.t_ns && tp.t_ns - q.t_ns <= gap) {
+                        Some(before) => {
+                            if let Some(m) = interpolate(&before, &tp, p.t_ns) {
+                                stats.interpolations += 1;
+                                p.collected.push(SampleMeasurement {
+                                    radar_index: radar,
+                                    slant_range_m: m.slant_range_m,
+                                    azimuth_rad: m.azimuth.radians(),
+                                    interpolated: true,
+                                    gap_s: (tp.t_ns - before.t_ns) as f64 * 1e-9,
+                                });
+                            }
+                        }
+                        None => stats.gaps_too_long += 1,
+                    }
+                }
+                push_plot(&mut track.per_radar[radar], tp);
+                // The radars seeing the aircraft now, and the reference among them.
+                let active: Vec<usize> = (0..n)
+                    .filter(|&r| {
+                        track.per_radar[r].back().is_some_and(|last| tp.t_ns - last.t_ns <= max_gap_ns(&sites[r], cfg))
+                    })
+                    .collect();
+                let reference = active.iter().copied().fold(radar, |best, r| {
+                    if sites[r].scan_period_s > sites[best].scan_period_s
+                        || (sites[r].scan_period_s == sites[best].scan_period_s && r < best)
+                    {
+                        r
+                    } else {
+                        best
+                    }
+                });
+                if reference == radar {
+                    let mut waiting = Vec::new();
+                    let mut collected = Vec::new();
+                    let mut deadline = tp.t_ns;
+                    for &r in active.iter().filter(|&&r| r != radar) {
+                        let Some(last) = track.per_radar[r].back() else { continue };
+                        if last.t_ns == tp.t_ns {
+                            stats.simultaneous += 1;
+                            collected.push(SampleMeasurement {
+                                radar_index: r,
+                                slant_range_m: last.slant_range_m,
+                                azimuth_rad: last.azimuth_rad,
+                                interpolated: false,
+                                gap_s: 0.0,
+                            });
+                        } else {
+                            waiting.push(r);
+                            deadline = deadline.max(tp.t_ns + max_gap_ns(&sites[r], cfg));
+                        }
+                    }
+                    if waiting.is_empty() && collected.is_empty() {
+                        stats.references_without_partner += 1;
+                    } else {
+                        track.pending.push(Pending {
+                            t_ns: tp.t_ns,
+                            reference: direct,
+                            altitude_m: tp.altitude_m,
+                            waiting,
+                            collected,
+                            deadline_ns: deadline,
+                        });
+                    }
+                }
+            }
+            SyncMode::Simultaneous { tolerance_ns } => {
+                let joined = track.pending.iter_mut().find(|p| {
+                    (tp.t_ns - p.t_ns).abs() <= tolerance_ns
+                        && p.reference.radar_index != radar
+                        && !p.collected.iter().any(|c| c.radar_index == radar)
+                });
+                match joined {
+                    Some(p) => {
+                        stats.simultaneous += 1;
+                        p.collected.push(direct);
+                        p.waiting.retain(|&r| r != radar);
+                    }
+                    None => track.pending.push(Pending {
+                        t_ns: tp.t_ns,
+                        reference: direct,
+                        altitude_m: tp.altitude_m,
+                        waiting: (0..n).filter(|&r| r != radar).collect(),
+                        collected: Vec::new(),
+                        deadline_ns: tp.t_ns.saturating_add(tolerance_ns),
+                    }),
+                }
+                push_plot(&mut track.per_radar[radar], tp);
+            }
+        }
+        // Samples that have heard from every radar they waited for.
+        let (ready, still): (Vec<Pending>, Vec<Pending>) =
+            std::mem::take(&mut track.pending).into_iter().partition(|p| p.waiting.is_empty());
+        track.pending = still;
+        for p in ready {
+            finish(stats, key, p, out);
+        }
+    }
+
+    /// Samples whose wait is over (their deadline is behind the clock).
+    fn expire(&mut self, out: &mut Vec<Sample>) {
+        let now = self.now_ns;
+        for (&key, track) in self.aircraft.iter_mut() {
+            if track.pending.iter().all(|p| p.deadline_ns >= now) {
+                continue;
+            }
+            let (done, still): (Vec<Pending>, Vec<Pending>) =
+                std::mem::take(&mut track.pending).into_iter().partition(|p| p.deadline_ns < now);
+            track.pending = still;
+            for p in done {
+                self.stats.waits_expired += p.waiting.len() as u64;
+                finish(&mut self.stats, key, p, out);
+            }
+        }
+    }
+
+    /// Forgets aircraft silent for three maximum gaps (at least a minute).
+    fn purge(&mut self, sites: &[SiteGeometry], cfg: &SyncConfig) {
+        let longest = sites.iter().map(|s| max_gap_ns(s, cfg)).max().unwrap_or(0);
+        let after = (3 * longest).max(60_000_000_000);
+        let now = self.now_ns;
+        let before = self.aircraft.len();
+        self.aircraft.retain(|_, t| !t.pending.is_empty() || now - t.last_seen_ns <= after);
+        let purged = before - self.aircraft.len();
+        if purged > 0 {
+            self.stats.aircraft_purged += purged as u64;
+            let aircraft = &self.aircraft;
+            self.track_numbers.retain(|_, k| aircraft.contains_key(k));
+            self.mode3a_alias.retain(|_, a| aircraft.contains_key(&AircraftKey::ModeS(*a)));
+        }
+    }
+}
+
+fn push_plot(plots: &mut VecDeque<TrackPlot>, tp: TrackPlot) {
+    plots.push_back(tp);
+    while plots.len() > PLOTS_KEPT {
+        plots.pop_front();
+    }
+}
+
+/// Turns a finished wait into a sample (reference first, at most two others).
+fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec<Sample>) {
+    if p.collected.is_empty() {
+        stats.references_without_partner += 1;
+        return;
+    }
+    p.collected.sort_by(|a, b| a.gap_s.total_cmp(&b.gap_s).then(a.radar_index.cmp(&b.radar_index)));
+    p.collected.truncate(2);
+    let mut members = vec![p.reference];
+    members.extend(p.collected);
+    if members.len() == 2 {
+        stats.samples_two_radars += 1;
+    } else {
+        stats.samples_three_radars += 1;
+    }
+    out.push(Sample { t_ns: p.t_ns, key, altitude_m: p.altitude_m, members });
+}
+
+/// Serialises a map whose keys are not strings (JSON object keys must be) as a
+/// sequence of (key, value) pairs, in key order.
+pub(crate) mod map_as_pairs {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+    use std::collections::BTreeMap;
+
+    pub fn serialize<S: Serializer, K: Serialize, V: Serialize>(
+        map: &BTreeMap<K, V>,
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        s.collect_seq(map.iter())
+    }
+
+    pub fn deserialize<'de, D, K, V>(d: D) -> Result<BTreeMap<K, V>, D::Error>
+    where
+        D: Deserializer<'de>,
+        K: Deserialize<'de> + Ord,
+        V: Deserialize<'de>,
+    {
+        Ok(Vec::<(K, V)>::deserialize(d)?.into_iter().collect())
+    }
+}
