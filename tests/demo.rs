@@ -171,3 +171,25 @@ extern "C" {
     #[link_name = "kill"]
     fn libc_kill(pid: i32, sig: i32) -> i32;
 }
+
+#[test]
+fn default_demo_estimates_every_bias_within_three_crlb_sigmas() {
+    let pfx = prefix("default");
+    let out = run(&["demo", "--json", "--prefix", &pfx], Duration::from_secs(300));
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = json(&out.stdout);
+    assert_eq!(r["plots"]["lost"].as_u64(), Some(0));
+    assert_eq!(r["plots"]["published"], r["plots"]["received"]);
+    for radar in r["radars"].as_array().unwrap() {
+        assert_eq!(radar["state"], "converged", "{radar}");
+        assert_eq!(radar["estimator"], "weighted");
+        let err = radar["error_in_crlb_sigmas"].as_f64().unwrap();
+        assert!(err.abs() <= 3.0, "radar {}: {err} CRLB σ off", radar["id"]);
+        // Both estimators are reported, with the bound beside them.
+        assert!(radar["running_mean_bias_deg"].as_f64().unwrap().is_finite());
+        assert!(radar["crlb_sigma_deg"].as_f64().unwrap() > 0.0);
+    }
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+}

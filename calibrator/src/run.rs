@@ -89,6 +89,8 @@ pub struct EstimateReport {
 pub struct CalibratorReport {
     pub ended: String,
     pub resumed: bool,
+    /// Per radar (id, samples used) when the process started: non-zero after a resume.
+    pub samples_at_start: Vec<(u16, u64)>,
     pub epochs_published: u64,
     pub last_epoch: u64,
     pub radars: Vec<EstimateReport>,
@@ -221,6 +223,7 @@ fn load(cfg: &CalibratorRoleConfig) -> Result<(Calibrator, u64, bool), Calibrato
 pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRoleError> {
     let started = Instant::now();
     let (engine, epoch, resumed) = load(cfg)?;
+    let samples_at_start: Vec<(u16, u64)> = engine.estimates().iter().map(|e| (e.radar_id, e.samples_used)).collect();
     let services = Services::open(&cfg.prefix, "calibrator")?;
     let radars = RadarSet::new(cfg.sites.iter().map(|s| s.id));
     let mut intake = PlotIntake::new(&services, radars, Delivery::Deterministic { max_wait: cfg.max_wait })?;
@@ -248,7 +251,9 @@ pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRol
         shell.engine.flush();
     }
     shell.publish()?;
-    Ok(report(&shell, &intake.stats(), end, resumed, started.elapsed().as_secs_f64()))
+    let mut r = report(&shell, &intake.stats(), end, resumed, started.elapsed().as_secs_f64());
+    r.samples_at_start = samples_at_start;
+    Ok(r)
 }
 
 fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, resumed: bool, wall_s: f64) -> CalibratorReport {
@@ -288,6 +293,7 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, resumed: bool, wa
             IntakeEnd::Terminated => "terminated".into(),
         },
         resumed,
+        samples_at_start: Vec::new(),
         epochs_published: shell.epochs_published,
         last_epoch: shell.epoch,
         radars,
