@@ -53,6 +53,10 @@ enum Command {
         /// How long to wait for them, seconds.
         #[arg(long, default_value_t = 30.0)]
         wait_timeout_s: f64,
+        /// Method rule M7b: correct this radar's plots with the calibrator's corrections
+        /// before publishing them.
+        #[arg(long)]
+        apply_corrections: bool,
     },
     /// Estimates every radar's alignment error from synchronized samples.
     Calibrator {
@@ -116,7 +120,7 @@ pub fn main() -> ExitCode {
 
 fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Publisher { common, radar, wait_subscribers, wait_timeout_s } => {
+        Command::Publisher { common, radar, wait_subscribers, wait_timeout_s, apply_corrections } => {
             let scenario = load(&common.scenario)?;
             let cfg = boresight_publisher::PublisherConfig {
                 prefix: common.prefix,
@@ -124,6 +128,7 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
                 scenario,
                 wait_subscribers,
                 wait_timeout: Duration::from_secs_f64(wait_timeout_s.max(0.0)),
+                apply_corrections,
             };
             let stats = boresight_publisher::run(&cfg)?;
             if common.json {

@@ -23,6 +23,9 @@ pub struct PublisherConfig {
     /// Subscribers of the plots service to wait for before the first plot.
     pub wait_subscribers: usize,
     pub wait_timeout: Duration,
+    /// Method rule M7b: subscribe to the calibrator's corrections and correct this radar's
+    /// plots before publishing (marking the correction and its epoch in each plot).
+    pub apply_corrections: bool,
 }
 
 /// What a publisher did, for the report.
@@ -33,6 +36,10 @@ pub struct PublisherStats {
     pub batches: u64,
     /// Empty batches that only carry a watermark (sector crossings).
     pub watermarks: u64,
+    /// Plots corrected at the source (M7b), and correction tables received.
+    pub plots_corrected: u64,
+    pub correction_tables_received: u64,
+    pub corrections_rejected: u64,
     /// True when a termination signal ended the run before the source was exhausted.
     pub terminated: bool,
     /// Samples discarded for a subscriber that took nothing for
@@ -146,6 +153,11 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
         }
     }
 
+    let mut m7b = if cfg.apply_corrections {
+        Some(SourceCorrector::new(&services, cfg.radar_id, &cfg.scenario)?)
+    } else {
+        None
+    };
     let speed = cfg.scenario.speed;
     let wall0 = Instant::now();
     let mut last_signal_check = Instant::now();
@@ -165,7 +177,14 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
                 break;
             }
         }
-        send(&publisher, &notifier, cfg.radar_id, batch.watermark_utc_ns, &batch.plots, false, &mut stats)?;
+        match &mut m7b {
+            Some(corrector) => {
+                corrector.poll(&mut stats);
+                let corrected: Vec<Plot> = batch.plots.iter().map(|p| corrector.apply(p, &mut stats)).collect();
+                send(&publisher, &notifier, cfg.radar_id, batch.watermark_utc_ns, &corrected, false, &mut stats)?;
+            }
+            None => send(&publisher, &notifier, cfg.radar_id, batch.watermark_utc_ns, &batch.plots, false, &mut stats)?,
+        }
     }
     // The end of the stream, also after a termination request, so consumers finish cleanly.
     let end = batches.last().map_or(t0, |b| b.watermark_utc_ns);
@@ -173,6 +192,61 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     stats.stalled_discards = stalled_discards.load(Ordering::Relaxed);
     stats.wall_s = started.elapsed().as_secs_f64();
     Ok(stats)
+}
+
+/// Method rule M7b at the radar: the latest *converged* correction of this radar from the
+/// calibrator's table is added to every plot's azimuth before it is published, and the plot
+/// is marked `CORRECTED_AT_SOURCE` with the correction and its epoch, so the integrator never
+/// corrects it twice. Without a converged correction, plots go out uncorrected (the
+/// integrator then fuses them with a widened covariance). The azimuth is computed exactly as
+/// the integrator's central corrector does (M7a), so both modes give the same fused output.
+pub struct SourceCorrector {
+    subscriber: boresight_wire::services::CorrectionSubscriber,
+    radars: boresight_wire::RadarSet,
+    radar_id: RadarId,
+    current: Option<boresight_wire::Correction>,
+}
+
+impl SourceCorrector {
+    pub fn new(services: &Services, radar_id: RadarId, scenario: &Scenario) -> Result<Self, PublisherError> {
+        Ok(Self {
+            subscriber: services.correction_subscriber()?,
+            radars: boresight_wire::RadarSet::new(scenario.radar_ids()),
+            radar_id,
+            current: None,
+        })
+    }
+
+    /// Takes in every waiting correction table; keeps this radar's newest valid entry.
+    pub fn poll(&mut self, stats: &mut PublisherStats) {
+        while let Ok(Some(sample)) = self.subscriber.receive() {
+            stats.correction_tables_received += 1;
+            for c in sample.payload().iter().filter(|c| c.radar_id == self.radar_id) {
+                if c.validate(&self.radars).is_err() || self.current.is_some_and(|old| old.epoch >= c.epoch) {
+                    stats.corrections_rejected += 1;
+                    continue;
+                }
+                self.current = Some(*c);
+            }
+        }
+    }
+
+    pub fn apply(&self, plot: &Plot, stats: &mut PublisherStats) -> Plot {
+        match self.current {
+            Some(c) if c.state() == Some(boresight_wire::CorrectionState::Converged) => {
+                stats.plots_corrected += 1;
+                Plot {
+                    azimuth_rad: boresight_geo::Azimuth::from_radians(plot.azimuth_rad + c.azimuth_correction_rad)
+                        .radians(),
+                    applied_correction_rad: c.azimuth_correction_rad,
+                    correction_epoch: c.epoch,
+                    flags: plot.flags | boresight_wire::PlotFlags::CORRECTED_AT_SOURCE,
+                    ..*plot
+                }
+            }
+            _ => *plot,
+        }
+    }
 }
 
 /// Sends one batch and wakes the consumers.

@@ -15,6 +15,7 @@ Editions: CAT034 1.29, CAT048 1.32, CAT062 1.21 (the latest libasterix 0.36.3 ha
 """
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -161,6 +162,11 @@ def mode_random(cat, seed, count, out):
     """Runs the ast-tool-py CLI (an endless generator) and reads datagrams until
     `count` records are in; each datagram holds 1 to 3 blocks of 1 to 5 records."""
     tool = os.path.join(os.path.dirname(sys.executable), 'ast-tool-py')
+    if not os.path.exists(tool):
+        tool = shutil.which('ast-tool-py')
+    if tool is None:
+        sys.exit('ast-tool-py not found next to %s nor on PATH: run scripts/setup-python.sh'
+                 % sys.executable)
     cmd = [tool, '--simple-output', '--empty-selection', '--cat', str(cat), EDITIONS[cat]]
     if cat in REFS:
         cmd += ['--ref', str(cat), REFS[cat], '--expand', str(cat), 'RE']

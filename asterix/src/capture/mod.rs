@@ -1,0 +1,243 @@
+//! Recorded ASTERIX: raw files of concatenated blocks, and pcap / pcapng captures of UDP
+//! feeds (Ethernet with 802.1Q/802.1ad tags, Linux cooked SLL/SLL2, raw IPv4, BSD
+//! loopback), turned into UDP payloads with their capture time and addresses.
+//!
+//! Readers stream from any [`std::io::Read`]; nothing is loaded whole. A packet that is
+//! not an IPv4/UDP datagram (ARP, IPv6, TCP, a fragment, a frame cut by the snap length)
+//! is reported as a non-fatal [`CaptureError`] and reading goes on; a damaged file ends
+//! the iteration with a fatal one ([`CaptureError::is_fatal`]).
+
+mod net;
+mod pcap;
+mod pcapng;
+mod raw;
+mod write;
+
+pub use net::{link_type, udp_from_frame, UdpView};
+pub use pcap::PcapReader;
+pub use pcapng::PcapngReader;
+pub use raw::{RawAsterixReader, RawFileBlock};
+pub use write::{udp_ethernet_frame, PcapWriter};
+
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::net::SocketAddrV4;
+use std::path::Path;
+
+/// Largest packet or block accepted from a file; larger sizes are taken as corruption.
+pub const MAX_PACKET_BYTES: usize = 256 * 1024;
+
+/// One captured link-layer frame.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Packet {
+    /// Capture time, ns since the Unix epoch (UTC); `None` for pcapng simple packets.
+    pub t_ns: Option<i64>,
+    /// Link-layer type of the frame (LINKTYPE_* number).
+    pub link_type: u32,
+    /// The captured bytes (maybe cut by the snap length).
+    pub data: Vec<u8>,
+    /// Length of the frame on the wire.
+    pub orig_len: u32,
+}
+
+/// A UDP datagram from a capture.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UdpDatagram {
+    /// Capture time, ns since the Unix epoch (UTC); `None` when the capture has none.
+    pub t_ns: Option<i64>,
+    /// Source address and port.
+    pub src: SocketAddrV4,
+    /// Destination address and port (a multicast group for most radar feeds).
+    pub dst: SocketAddrV4,
+    /// UDP payload (link-layer padding removed).
+    pub payload: Vec<u8>,
+}
+
+/// Why a capture, or a packet in it, could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum CaptureError {
+    /// Reading the underlying file failed.
+    #[error("I/O error: {0}")]
+    Io(#[from] std::io::Error),
+    /// The file starts with neither a pcap nor a pcapng magic number.
+    #[error("not a pcap or pcapng file (starts with {magic:08x})")]
+    UnknownFormat { magic: u32 },
+    /// The file ends inside a header, packet or block.
+    #[error("file truncated at offset {offset} inside {what}")]
+    Truncated { offset: u64, what: &'static str },
+    /// A structurally impossible header or block.
+    #[error("corrupt {what} at offset {offset}: {reason}")]
+    Corrupt {
+        offset: u64,
+        what: &'static str,
+        reason: String,
+    },
+    /// A packet of a link type this reader cannot unwrap (non-fatal).
+    #[error("link type {0} is not supported")]
+    UnsupportedLinkType(u32),
+    /// A frame that does not carry IPv4 (non-fatal).
+    #[error("not IPv4 (ethertype/protocol {0:#06x})")]
+    NotIpv4(u32),
+    /// An IPv4 packet that is not UDP (non-fatal).
+    #[error("IPv4 protocol {0} is not UDP")]
+    NotUdp(u8),
+    /// An IPv4 fragment; reassembly is not supported (non-fatal).
+    #[error("IPv4 fragment (offset {offset_octets}, more fragments {more})")]
+    Ipv4Fragment { offset_octets: u32, more: bool },
+    /// A frame cut or malformed inside a header (non-fatal).
+    #[error("malformed packet: {0}")]
+    MalformedPacket(&'static str),
+    /// A pcapng packet that refers to an interface not described before it (non-fatal).
+    #[error("pcapng packet for undeclared interface {0}")]
+    UnknownInterface(u32),
+}
+
+impl CaptureError {
+    /// Whether the error ends the file (as opposed to one skipped packet).
+    pub fn is_fatal(&self) -> bool {
+        matches!(
+            self,
+            CaptureError::Io(_)
+                | CaptureError::UnknownFormat { .. }
+                | CaptureError::Truncated { .. }
+                | CaptureError::Corrupt { .. }
+        )
+    }
+}
+
+/// Something that yields captured frames.
+pub trait PacketSource {
+    /// The next frame, a non-fatal error for one unusable frame, or `None` at the end
+    /// (also after a fatal error).
+    fn next_packet(&mut self) -> Option<Result<Packet, CaptureError>>;
+}
+
+/// A pcap or pcapng reader, chosen by the file's magic number.
+#[derive(Debug)]
+pub enum CaptureReader<R: Read> {
+    Pcap(PcapReader<R>),
+    Pcapng(PcapngReader<R>),
+}
+
+impl<R: Read> CaptureReader<R> {
+    /// Reads the first four octets and opens the matching reader.
+    pub fn new(mut r: R) -> Result<Self, CaptureError> {
+        let mut magic = [0u8; 4];
+        read_full(&mut r, &mut magic, 0, "file magic")?;
+        if magic == [0x0A, 0x0D, 0x0D, 0x0A] {
+            return Ok(CaptureReader::Pcapng(PcapngReader::after_magic(r)?));
+        }
+        Ok(CaptureReader::Pcap(PcapReader::after_magic(r, magic)?))
+    }
+
+    /// Adapts the reader to yield UDP datagrams.
+    pub fn udp(self) -> UdpDatagrams<Self> {
+        UdpDatagrams { source: self }
+    }
+}
+
+impl<R: Read> PacketSource for CaptureReader<R> {
+    fn next_packet(&mut self) -> Option<Result<Packet, CaptureError>> {
+        match self {
+            CaptureReader::Pcap(p) => p.next_packet(),
+            CaptureReader::Pcapng(p) => p.next_packet(),
+        }
+    }
+}
+
+impl<R: Read> Iterator for CaptureReader<R> {
+    type Item = Result<Packet, CaptureError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_packet()
+    }
+}
+
+/// Opens a pcap or pcapng file for reading its frames.
+pub fn open_capture(
+    path: impl AsRef<Path>,
+) -> Result<CaptureReader<BufReader<File>>, CaptureError> {
+    CaptureReader::new(BufReader::new(File::open(path)?))
+}
+
+/// Opens a pcap or pcapng file and yields its IPv4/UDP datagrams.
+pub fn read_udp_datagrams(
+    path: impl AsRef<Path>,
+) -> Result<UdpDatagrams<CaptureReader<BufReader<File>>>, CaptureError> {
+    Ok(open_capture(path)?.udp())
+}
+
+/// Turns frames into UDP datagrams; frames that are not IPv4/UDP come out as non-fatal
+/// errors.
+#[derive(Debug)]
+pub struct UdpDatagrams<S> {
+    source: S,
+}
+
+impl<S: PacketSource> UdpDatagrams<S> {
+    /// Wraps any frame source.
+    pub fn new(source: S) -> Self {
+        UdpDatagrams { source }
+    }
+}
+
+impl<S: PacketSource> Iterator for UdpDatagrams<S> {
+    type Item = Result<UdpDatagram, CaptureError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let packet = match self.source.next_packet()? {
+            Ok(p) => p,
+            Err(e) => return Some(Err(e)),
+        };
+        Some(
+            udp_from_frame(packet.link_type, &packet.data).map(|u| UdpDatagram {
+                t_ns: packet.t_ns,
+                src: u.src,
+                dst: u.dst,
+                payload: u.payload.to_vec(),
+            }),
+        )
+    }
+}
+
+/// Fills `buf` completely. `Ok(false)` at a clean end of file (nothing read); a partial
+/// read is [`CaptureError::Truncated`].
+pub(crate) fn read_or_eof<R: Read>(
+    r: &mut R,
+    buf: &mut [u8],
+    offset: u64,
+    what: &'static str,
+) -> Result<bool, CaptureError> {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(CaptureError::Io(e)),
+        }
+    }
+    if got == 0 && !buf.is_empty() {
+        return Ok(false);
+    }
+    if got < buf.len() {
+        return Err(CaptureError::Truncated {
+            offset: offset + got as u64,
+            what,
+        });
+    }
+    Ok(true)
+}
+
+/// Fills `buf` completely; the end of file is [`CaptureError::Truncated`].
+pub(crate) fn read_full<R: Read>(
+    r: &mut R,
+    buf: &mut [u8],
+    offset: u64,
+    what: &'static str,
+) -> Result<(), CaptureError> {
+    if read_or_eof(r, buf, offset, what)? {
+        Ok(())
+    } else {
+        Err(CaptureError::Truncated { offset, what })
+    }
+}
