@@ -1,6 +1,6 @@
 //! Command line: parses arguments, loads the scenario, calls the role.
 
-use crate::{launcher, roles};
+use crate::launcher;
 use anyhow::Context;
 use boresight_scenario::Scenario;
 use clap::{Parser, Subcommand};
@@ -37,6 +37,22 @@ enum EstimatorArg {
     /// Inverse-covariance weighting; reaches the Cramér–Rao bound.
     Weighted,
 }
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum IntegratorMode {
+    Live,
+    Deterministic,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FusionArg {
+    CorrectedTightGate,
+    UncorrectedTightGate,
+    UncorrectedWideGate,
+}
+
+/// How long a silent radar may hold the others back in deterministic mode.
+pub const DETERMINISTIC_MAX_WAIT: Duration = Duration::from_secs(10);
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -77,8 +93,17 @@ enum Command {
         #[command(flatten)]
         common: Common,
         /// live: each plot on arrival (lowest latency); deterministic: behind the watermarks.
-        #[arg(long, value_enum, default_value_t = roles::IntegratorMode::Live)]
-        mode: roles::IntegratorMode,
+        #[arg(long, value_enum, default_value_t = IntegratorMode::Live)]
+        mode: IntegratorMode,
+        /// The fusion configuration: corrected + tight gate (the product), or a baseline.
+        #[arg(long, value_enum, default_value_t = FusionArg::CorrectedTightGate)]
+        fusion: FusionArg,
+        /// Tight gate probability (chi-square on the innovation).
+        #[arg(long, default_value_t = 0.99)]
+        gate_probability: f64,
+        /// The baseline's fixed window, metres (with --fusion uncorrected-wide-gate).
+        #[arg(long, default_value_t = crate::evaluation::WIDE_GATE_M)]
+        wide_gate_m: f64,
     },
     /// Starts one publisher per radar, the calibrator and the integrator as separate
     /// processes, watches them, and prints the report.
@@ -173,10 +198,31 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Integrator { common, mode } => {
+        Command::Integrator { common, mode, fusion, gate_probability, wide_gate_m } => {
             let scenario = load(&common.scenario)?;
-            let stats = roles::run_integrator(&common.prefix, &scenario, mode)?;
-            roles::print_role_stats("integrator", &stats, common.json)?;
+            let mut cfg = boresight_integrator::IntegratorRoleConfig::new(&common.prefix, scenario.sites(), scenario.origin);
+            cfg.delivery = match mode {
+                IntegratorMode::Live => boresight_wire::consumer::Delivery::Live,
+                IntegratorMode::Deterministic => {
+                    boresight_wire::consumer::Delivery::Deterministic { max_wait: DETERMINISTIC_MAX_WAIT }
+                }
+            };
+            cfg.tracker = crate::evaluation::tracker_config(fusion, gate_probability, wide_gate_m);
+            let report = boresight_integrator::run(&cfg)?;
+            if common.json {
+                print_json(&report)?;
+            } else {
+                eprintln!(
+                    "integrator: {} plots received, {} associated, {} initiated, {} rejected, {} lost; {} tracks confirmed; {} target updates",
+                    report.plots_received,
+                    report.plots_associated,
+                    report.plots_initiated,
+                    report.plots_rejected,
+                    report.lost,
+                    report.tracks_confirmed,
+                    report.target_updates_published
+                );
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Demo { scenario, json, timeout_s, prefix } => {

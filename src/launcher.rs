@@ -5,12 +5,15 @@
 //! report.
 
 use crate::report::{self, Report};
-use crate::roles::RoleStats;
 use anyhow::{bail, Context};
 use boresight_calibrator::CalibratorReport;
 use boresight_publisher::PublisherStats;
 use boresight_scenario::Scenario;
-use boresight_wire::Services;
+use boresight_integrator::IntegratorReport;
+use boresight_wire::services::TARGETS_SERVICE;
+use boresight_wire::{monotonic_ns, Services, Target};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
 use std::io::Read;
 use std::path::Path;
 use std::process::{Child, Command, ExitCode, ExitStatus, Stdio};
@@ -211,6 +214,16 @@ fn run_fleet(
     started: Instant,
 ) -> anyhow::Result<Outcome> {
     let services = Services::open(prefix, "launcher")?;
+    // The launcher subscribes to the fused targets (for the evaluator and the end-to-end
+    // latency) before the integrator starts, so it sees every update.
+    let target_subscriber = services.target_subscriber()?;
+    let target_listener = services.listener(&services.targets_event, TARGETS_SERVICE)?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
+    let _guard = waitset.attach_notification(&target_listener).map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
+    let mut collector = TargetCollector::new();
     let mut common = vec!["--prefix".to_string(), prefix.to_string(), "--json".to_string()];
     if let Some(p) = scenario_path {
         common.push("--scenario".into());
@@ -229,7 +242,11 @@ fn run_fleet(
     let _state_dir_guard = RemoveOnDrop(state_dir.clone());
     let state = state_dir.join("calibrator-state.json").display().to_string();
     fleet.children.push(Managed::spawn("calibrator", &args("calibrator", &["--state".into(), state]))?);
-    fleet.children.push(Managed::spawn("integrator", &args("integrator", &[]))?);
+    // Live mode is for paced radars. With speed = 0 every publisher runs as fast as it can,
+    // minutes of measurement time apart from the others, so the integrator orders the plots
+    // behind the watermarks (deterministic), as a replay must.
+    let mode = if scenario.speed > 0.0 { "live" } else { "deterministic" };
+    fleet.children.push(Managed::spawn("integrator", &args("integrator", &["--mode".into(), mode.into()]))?);
     let consumers = 2;
     for id in scenario.radar_ids() {
         let extra = vec!["--radar".into(), id.to_string(), "--wait-subscribers".into(), consumers.to_string()];
@@ -237,10 +254,18 @@ fn run_fleet(
     }
 
     loop {
-        if services.node.wait(Duration::from_millis(10)).is_err() {
+        let woke = waitset.wait_and_process_once_with_timeout(
+            |_| {
+                let _ = target_listener.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            Duration::from_millis(10),
+        );
+        if matches!(woke, Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt)) {
             fleet.stop_all();
             return Ok(Outcome::Interrupted);
         }
+        collector.drain(&target_subscriber);
         let mut all_done = true;
         for c in &mut fleet.children {
             match c.poll() {
@@ -262,6 +287,7 @@ fn run_fleet(
         }
     }
 
+    collector.drain(&target_subscriber);
     let mut publishers = Vec::new();
     let mut calibrator = None;
     let mut integrator = None;
@@ -273,17 +299,75 @@ fn run_fleet(
         } else if c.name == "calibrator" {
             calibrator = Some(serde_json::from_str::<CalibratorReport>(line).context("calibrator's result")?);
         } else {
-            integrator = Some(serde_json::from_str::<RoleStats>(line).context("integrator's result")?);
+            integrator = Some(serde_json::from_str::<IntegratorReport>(line).context("integrator's result")?);
         }
     }
     let (Some(calibrator), Some(integrator)) = (calibrator, integrator) else {
         bail!("a consumer's result is missing");
     };
+    let wall_s = started.elapsed().as_secs_f64();
+    let truth = crate::evaluation::Truth::simulate(scenario);
+    let fusion = crate::evaluation::fusion_block(scenario, &truth, &collector.targets)?;
     Ok(Outcome::Finished(Box::new(report::build(
         scenario,
         &publishers,
         &calibrator,
         &integrator,
-        started.elapsed().as_secs_f64(),
+        fusion,
+        collector.latency(),
+        wall_s,
     ))))
+}
+
+/// Takes in the integrator's target updates: keeps them for the evaluator, and the time from
+/// each update's newest plot's publication to its receipt here (CLOCK_MONOTONIC, comparable
+/// across processes) for the end-to-end latency.
+struct TargetCollector {
+    targets: Vec<Target>,
+    latency_ns: hdrhistogram::Histogram<u64>,
+    ended: bool,
+    rejected: u64,
+}
+
+impl TargetCollector {
+    fn new() -> Self {
+        Self {
+            targets: Vec::new(),
+            // 1 ns .. 10 min, 3 significant digits.
+            latency_ns: hdrhistogram::Histogram::new_with_bounds(1, 600_000_000_000, 3)
+                .unwrap_or_else(|_| hdrhistogram::Histogram::new(3).unwrap_or_else(|_| unreachable!())),
+            ended: false,
+            rejected: 0,
+        }
+    }
+
+    fn drain(&mut self, subscriber: &boresight_wire::services::TargetSubscriber) {
+        while let Ok(Some(sample)) = subscriber.receive() {
+            let now = monotonic_ns();
+            self.ended |= sample.user_header().flags & boresight_wire::TargetHeader::END_OF_STREAM != 0;
+            for t in sample.payload() {
+                if t.validate().is_err() {
+                    self.rejected += 1;
+                    continue;
+                }
+                if t.newest_plot_published_mono_ns > 0 && t.status() != Some(boresight_wire::TargetStatus::Deleted) {
+                    let _ = self.latency_ns.record(now.saturating_sub(t.newest_plot_published_mono_ns).max(1));
+                }
+                self.targets.push(*t);
+            }
+        }
+    }
+
+    fn latency(&self) -> report::LatencyReport {
+        let h = &self.latency_ns;
+        let us = |q: f64| h.value_at_quantile(q) as f64 / 1e3;
+        report::LatencyReport {
+            p50: us(0.5),
+            p90: us(0.9),
+            p99: us(0.99),
+            p999: us(0.999),
+            max: h.max() as f64 / 1e3,
+            samples: h.len(),
+        }
+    }
 }

@@ -5,7 +5,7 @@
 mod cli;
 mod launcher;
 mod report;
-mod roles;
+mod evaluation;
 
 fn main() -> std::process::ExitCode {
     // iceoryx2 warns that no config file was loaded; the defaults plus our prefix are intended.

@@ -1,8 +1,9 @@
 //! The demo report (architecture.md, "The demo report"): one JSON object with
 //! `--json`, the same content as text for a person otherwise.
 
-use crate::roles::RoleStats;
+use crate::evaluation::FusionBlock;
 use boresight_calibrator::{CalibratorReport, EstimateReport};
+use boresight_integrator::IntegratorReport;
 use boresight_publisher::PublisherStats;
 use boresight_scenario::{Batching, Scenario};
 use serde::Serialize;
@@ -57,21 +58,38 @@ pub struct Report {
     pub wall_s: f64,
     pub plots: PlotCounts,
     pub radars: Vec<RadarReport>,
+    pub fusion: FusionBlock,
+    /// From a plot's publication to the launcher's receipt of the target update that contains
+    /// it, µs. With `speed = 0` the publishers run ahead of the pipeline, so this includes
+    /// queueing; paced runs (`speed` > 0) and `boresight bench latency` measure the pipeline itself.
+    pub latency_us: LatencyReport,
     pub processes: ProcessReport,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct LatencyReport {
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+    pub samples: u64,
 }
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ProcessReport {
     pub publishers: Vec<PublisherStats>,
     pub calibrator: CalibratorReport,
-    pub integrator: RoleStats,
+    pub integrator: IntegratorReport,
 }
 
 pub fn build(
     scenario: &Scenario,
     publishers: &[PublisherStats],
     calibrator: &CalibratorReport,
-    integrator: &RoleStats,
+    integrator: &IntegratorReport,
+    fusion: FusionBlock,
+    latency_us: LatencyReport,
     wall_s: f64,
 ) -> Report {
     let published: u64 = publishers.iter().map(|p| p.plots_published).sum();
@@ -139,6 +157,8 @@ pub fn build(
                 }
             })
             .collect(),
+        fusion,
+        latency_us,
         processes: ProcessReport {
             publishers: publishers.to_vec(),
             calibrator: calibrator.clone(),
@@ -182,5 +202,34 @@ pub fn render_text(r: &Report) -> String {
             radar.running_mean_bias_deg,
         );
     }
+    let f = &r.fusion;
+    let _ = writeln!(s, "fusion: {:>24} {:>12} {:>10} {:>9} {:>12} {:>7}", "", "false merge", "split", "RMSE", "completeness", "tracks");
+    for (name, m) in [
+        ("uncorrected + wide gate", &f.uncorrected_wide_gate),
+        ("uncorrected + tight gate", &f.uncorrected_tight_gate),
+        ("corrected + tight gate", &f.corrected_tight_gate),
+    ] {
+        let _ = writeln!(
+            s,
+            "        {:>24} {:>11.3}% {:>9.3}% {:>7.1} m {:>11.2}% {:>7}",
+            name,
+            100.0 * m.false_merge_rate,
+            100.0 * m.split_rate,
+            m.rmse_m,
+            100.0 * m.completeness,
+            m.confirmed_tracks
+        );
+    }
+    let l = &r.latency_us;
+    let _ = writeln!(
+        s,
+        "latency plot → target [µs]: p50 {:.1}, p99 {:.1}, p99.9 {:.1}, max {:.1} ({} updates{})",
+        l.p50,
+        l.p99,
+        l.p999,
+        l.max,
+        l.samples,
+        if r.scenario.speed == 0.0 { "; speed 0: includes queueing" } else { "" }
+    );
     s
 }

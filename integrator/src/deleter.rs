@@ -1,0 +1,50 @@
+//! The `Deleter` role: when a track has gone unseen long enough to be dropped.
+
+/// What a deleter looks at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrackActivity {
+    /// Measurement time of the newest plot, UTC ns.
+    pub last_update_utc_ns: i64,
+    /// The longest scan period among the radars that fed the track recently, ns (the interval
+    /// within which a plot is expected).
+    pub scan_period_ns: i64,
+}
+
+/// The role: the time from which the track is deleted unless a plot comes first.
+pub trait Deleter {
+    fn deletion_due_utc_ns(&self, track: &TrackActivity) -> i64;
+}
+
+/// Deleted after `missed_scans` scans without a plot:
+/// t_delete = t_last + (n_missed + ½) T_scan. The half scan absorbs the jitter of the plot
+/// times (the antenna meets a moving aircraft a little earlier or later each turn), so n_missed
+/// scans really were missed when the track goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MissedScansDeleter {
+    pub missed_scans: u32,
+}
+
+impl Deleter for MissedScansDeleter {
+    fn deletion_due_utc_ns(&self, track: &TrackActivity) -> i64 {
+        let scans_ns = track
+            .scan_period_ns
+            .saturating_mul(2 * i64::from(self.missed_scans) + 1)
+            / 2;
+        track.last_update_utc_ns.saturating_add(scans_ns)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deleted_after_the_configured_scans_and_a_half() {
+        let d = MissedScansDeleter { missed_scans: 3 };
+        let a = TrackActivity {
+            last_update_utc_ns: 1_000,
+            scan_period_ns: 4_000,
+        };
+        assert_eq!(d.deletion_due_utc_ns(&a), 1_000 + 14_000);
+    }
+}

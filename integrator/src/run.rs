@@ -1,0 +1,212 @@
+//! The integrator role's process shell around [`Tracker`]: plots of all radars
+//! on arrival (live, the default: lowest latency; out-of-sequence plots are
+//! handled by the tracker, never dropped) or behind the per-radar watermarks
+//! (deterministic: the same output on every run), the calibrator's latest
+//! correction table (M7a), and a [`Target`] for every track update on the
+//! targets service, carrying the newest plot's publish time for end-to-end
+//! latency.
+
+use crate::{CorrectionTable, Tracker, TrackerConfig};
+use boresight_wire::consumer::{Delivery, IntakeEnd, IntakeStats, PlotIntake, PlotSink};
+use boresight_wire::services::{
+    CorrectionSubscriber, Notifier, ServiceError, Services, TargetPublisher, TARGETS_SERVICE,
+};
+use boresight_wire::{monotonic_ns, Plot, RadarSet, RadarSite, SystemOrigin, Target, TargetHeader};
+use serde::{Deserialize, Serialize};
+use std::time::{Duration, Instant};
+
+/// What one integrator process does.
+#[derive(Debug, Clone)]
+pub struct IntegratorRoleConfig {
+    pub prefix: String,
+    pub sites: Vec<RadarSite>,
+    pub origin: SystemOrigin,
+    pub tracker: TrackerConfig,
+    pub delivery: Delivery,
+}
+
+impl IntegratorRoleConfig {
+    pub fn new(prefix: &str, sites: Vec<RadarSite>, origin: SystemOrigin) -> Self {
+        Self {
+            prefix: prefix.to_string(),
+            sites,
+            origin,
+            tracker: TrackerConfig::corrected_tight_gate(),
+            delivery: Delivery::Live,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum IntegratorRoleError {
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+    #[error(transparent)]
+    Config(#[from] crate::ConfigError),
+    #[error("cannot publish targets: {0}")]
+    Publish(String),
+    #[error("cannot read corrections: {0}")]
+    Corrections(String),
+}
+
+/// What the integrator reports when it ends.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct IntegratorReport {
+    pub ended: String,
+    pub mode: String,
+    pub plots_received: u64,
+    pub plots_accepted: u64,
+    pub plots_rejected: u64,
+    pub plots_rejected_by_reason: Vec<(String, u64)>,
+    pub plots_published_by_radars: u64,
+    pub lost: u64,
+    pub plots_associated: u64,
+    pub plots_initiated: u64,
+    pub plots_out_of_sequence: u64,
+    pub plots_corrected_central: u64,
+    pub plots_corrected_at_source: u64,
+    pub plots_uncorrected: u64,
+    pub tracks_initiated: u64,
+    pub tracks_confirmed: u64,
+    pub tracks_deleted: u64,
+    pub target_updates_published: u64,
+    pub correction_tables_received: u64,
+    pub corrections_rejected: u64,
+    pub wall_s: f64,
+}
+
+struct Shell {
+    tracker: Tracker,
+    table: CorrectionTable,
+    corrections: CorrectionSubscriber,
+    publisher: TargetPublisher,
+    notifier: Notifier,
+    batch_sequence: u64,
+    targets_published: u64,
+    tables_received: u64,
+    failure: Option<IntegratorRoleError>,
+}
+
+impl Shell {
+    /// Takes in every correction table waiting (the newest wins; each entry is validated).
+    fn poll_corrections(&mut self) {
+        loop {
+            match self.corrections.receive() {
+                Ok(Some(sample)) => {
+                    self.tables_received += 1;
+                    self.table.update_all(sample.payload());
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    self.failure.get_or_insert(IntegratorRoleError::Corrections(format!("{e:?}")));
+                    break;
+                }
+            }
+        }
+    }
+
+    fn publish(&mut self, targets: &[Target], end_of_stream: bool) -> Result<(), IntegratorRoleError> {
+        if targets.is_empty() && !end_of_stream {
+            return Ok(());
+        }
+        let mut sample =
+            self.publisher.loan_slice_uninit(targets.len()).map_err(|e| IntegratorRoleError::Publish(format!("{e:?}")))?;
+        self.batch_sequence += 1;
+        *sample.user_header_mut() = TargetHeader {
+            batch_sequence: self.batch_sequence,
+            published_mono_ns: monotonic_ns(),
+            count: targets.len() as u32,
+            flags: if end_of_stream { TargetHeader::END_OF_STREAM } else { 0 },
+        };
+        let sample = sample.write_from_fn(|i| targets[i]);
+        sample.send().map_err(|e| IntegratorRoleError::Publish(format!("{e:?}")))?;
+        self.notifier.notify().map_err(|e| IntegratorRoleError::Publish(format!("notify: {e:?}")))?;
+        self.targets_published += targets.len() as u64;
+        Ok(())
+    }
+}
+
+impl PlotSink for Shell {
+    fn plots(&mut self, plots: &[Plot]) {
+        if self.failure.is_some() {
+            return;
+        }
+        self.poll_corrections();
+        let targets = self.tracker.process_batch(plots, &self.table);
+        if let Err(e) = self.publish(&targets, false) {
+            self.failure = Some(e);
+        }
+    }
+}
+
+/// Runs the integrator until every radar's stream ended, or SIGINT/SIGTERM.
+pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRoleError> {
+    let started = Instant::now();
+    let tracker = Tracker::new(cfg.sites.clone(), cfg.origin, cfg.tracker.clone())?;
+    let radars = RadarSet::new(cfg.sites.iter().map(|s| s.id));
+    let services = Services::open(&cfg.prefix, "integrator")?;
+    // Subscribe to targets' consumers first? No: they subscribe to us; corrections come with
+    // history, so the current table arrives at once even when the calibrator started earlier.
+    let corrections = services.correction_subscriber()?;
+    let publisher = services.target_publisher()?;
+    let notifier = services.notifier(&services.targets_event, TARGETS_SERVICE)?;
+    let mut intake = PlotIntake::new(&services, radars.clone(), cfg.delivery)?;
+    let mut shell = Shell {
+        tracker,
+        table: CorrectionTable::new(radars),
+        corrections,
+        publisher,
+        notifier,
+        batch_sequence: 0,
+        targets_published: 0,
+        tables_received: 0,
+        failure: None,
+    };
+    let end = intake.run(&mut shell)?;
+    if let Some(e) = shell.failure.take() {
+        return Err(e);
+    }
+    // Retire what is left at the end of the streams, then tell the consumers we are done.
+    if let Some(clock) = shell.tracker.clock_utc_ns() {
+        let horizon = clock + Duration::from_secs(3600).as_nanos() as i64;
+        let last = shell.tracker.advance_to(horizon);
+        shell.publish(&last, false)?;
+    }
+    shell.publish(&[], true)?;
+    Ok(report(&shell, &intake.stats(), end, cfg.delivery, started.elapsed().as_secs_f64()))
+}
+
+fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, delivery: Delivery, wall_s: f64) -> IntegratorReport {
+    let t = shell.tracker.stats();
+    let mut rejected: Vec<(String, u64)> = intake.rejected_by_reason().into_iter().map(|(k, n)| (k.to_string(), n)).collect();
+    rejected.extend(t.rejections().filter(|(_, n)| *n > 0).map(|(k, n)| (k.to_string(), n)));
+    IntegratorReport {
+        ended: match end {
+            IntakeEnd::AllStreamsEnded => "all_streams_ended".into(),
+            IntakeEnd::Terminated => "terminated".into(),
+        },
+        mode: match delivery {
+            Delivery::Live => "live".into(),
+            Delivery::Deterministic { .. } => "deterministic".into(),
+        },
+        plots_received: intake.plots_received,
+        plots_accepted: t.plots_associated + t.plots_initiated,
+        plots_rejected: intake.rejected_total() + t.rejected_total(),
+        plots_rejected_by_reason: rejected,
+        plots_published_by_radars: intake.published_total(),
+        lost: intake.lost(),
+        plots_associated: t.plots_associated,
+        plots_initiated: t.plots_initiated,
+        plots_out_of_sequence: t.plots_out_of_sequence,
+        plots_corrected_central: t.plots_corrected_central,
+        plots_corrected_at_source: t.plots_corrected_at_source,
+        plots_uncorrected: t.plots_uncorrected,
+        tracks_initiated: t.tracks_initiated,
+        tracks_confirmed: t.tracks_confirmed,
+        tracks_deleted: t.tracks_deleted,
+        target_updates_published: shell.targets_published,
+        correction_tables_received: shell.tables_received,
+        corrections_rejected: shell.table.stats().rejected_total(),
+        wall_s,
+    }
+}

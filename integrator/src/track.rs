@@ -1,0 +1,256 @@
+//! One system track: its filter state, the plots it holds over the out-of-sequence window, and
+//! its bookkeeping (confirmation, identity, altitude).
+
+use crate::initiator::{Confirmation, Initiator, MofN};
+use crate::predictor::Predictor;
+use crate::types::{dt_s, ImmState, Measurement, PlotOrigin, MODES};
+use crate::updater::{h, inverse_spd, Updater};
+use std::collections::VecDeque;
+
+/// The filters a track is run with.
+pub(crate) struct Filters<'a> {
+    pub predictor: &'a dyn Predictor,
+    pub updater: &'a dyn Updater,
+    pub initiator: &'a dyn Initiator,
+    pub mofn: MofN,
+    /// Plots kept for exact re-runs, ns.
+    pub window_ns: i64,
+}
+
+/// How a plot entered the track.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Sequencing {
+    /// Newer than the track's state: an ordinary predict + update.
+    InSequence,
+    /// Older than the track's state, within the window: the track was re-run from the state
+    /// before the plot, with the plot in its place (exactly as if it had come in order).
+    OosmRerun,
+    /// Older than every plot the track still holds: one-step retrodicted update.
+    OosmRetrodicted,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct HistoryEntry {
+    meas: Measurement,
+    posterior: ImmState,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ModeS {
+    Unknown,
+    Known(u32),
+    Conflict,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Track {
+    pub id: u64,
+    pub state: ImmState,
+    pub confirmed: bool,
+    pub confirmation: Confirmation,
+    /// Plots in measurement-time order with the posterior after each; the last posterior is
+    /// `state` (except after a retrodicted update, which has no place in the list).
+    history: VecDeque<HistoryEntry>,
+    /// Nothing has been trimmed: the first entry is the plot that started the track.
+    history_complete: bool,
+    pub plot_count: u32,
+    /// The plot of the latest update (the most recently received one).
+    pub newest: PlotOrigin,
+    /// Measurement time and altitude of the latest plot with a flight level.
+    altitude: Option<(i64, f64)>,
+    mode_s: ModeS,
+    /// Increases at every change of state: entries of the tracker's queues with an older
+    /// version are stale.
+    pub version: u64,
+}
+
+impl Track {
+    pub fn new(id: u64, m: Measurement, state: ImmState, slot_ns: i64, mofn: MofN) -> Self {
+        let confirmation = Confirmation::new(m.t_utc_ns, slot_ns);
+        let mut t = Self {
+            id,
+            state,
+            confirmed: confirmation.is_confirmed(mofn),
+            confirmation,
+            history: VecDeque::from([HistoryEntry {
+                meas: m,
+                posterior: state,
+            }]),
+            history_complete: true,
+            plot_count: 1,
+            newest: m.origin,
+            altitude: None,
+            mode_s: ModeS::Unknown,
+            version: 0,
+        };
+        t.note_identity(&m);
+        t
+    }
+
+    /// The state a plot measured at `t_utc_ns` is compared with: the current state predicted
+    /// forward; for an older plot, the posterior of the last plot before it predicted forward
+    /// (what the track looked like then), or the oldest state held predicted backwards.
+    pub fn state_at(&self, t_utc_ns: i64, predictor: &dyn Predictor) -> ImmState {
+        if t_utc_ns >= self.state.t_utc_ns() {
+            return predictor.predict(&self.state, t_utc_ns);
+        }
+        let k = self
+            .history
+            .partition_point(|e| e.meas.t_utc_ns <= t_utc_ns);
+        let base = if k >= 1 {
+            &self.history[k - 1].posterior
+        } else if self.history_complete {
+            self.history.front().map_or(&self.state, |e| &e.posterior)
+        } else {
+            &self.state
+        };
+        predictor.predict(base, t_utc_ns)
+    }
+
+    /// Fuses one plot. `None` (track unchanged) if the filter refuses it or diverges.
+    pub fn apply(&mut self, m: Measurement, f: &Filters) -> Option<Sequencing> {
+        let seq = if m.t_utc_ns >= self.state.t_utc_ns() {
+            let post = f
+                .updater
+                .update(&f.predictor.predict(&self.state, m.t_utc_ns), &m)?;
+            if !post.is_finite() {
+                return None;
+            }
+            self.history.push_back(HistoryEntry {
+                meas: m,
+                posterior: post,
+            });
+            self.state = post;
+            Sequencing::InSequence
+        } else {
+            let k = self
+                .history
+                .partition_point(|e| e.meas.t_utc_ns <= m.t_utc_ns);
+            if k >= 1 || self.history_complete {
+                // Re-run from the state before the plot; built aside so a failure changes nothing.
+                let mut base = if k >= 1 {
+                    Some(self.history[k - 1].posterior)
+                } else {
+                    None
+                };
+                let mut rerun: Vec<HistoryEntry> = Vec::with_capacity(self.history.len() - k + 1);
+                for meas in std::iter::once(m).chain(self.history.iter().skip(k).map(|e| e.meas)) {
+                    let post = match base {
+                        Some(b) => f
+                            .updater
+                            .update(&f.predictor.predict(&b, meas.t_utc_ns), &meas)?,
+                        None => f.initiator.initiate(&meas),
+                    };
+                    if !post.is_finite() {
+                        return None;
+                    }
+                    rerun.push(HistoryEntry {
+                        meas,
+                        posterior: post,
+                    });
+                    base = Some(post);
+                }
+                self.history.truncate(k);
+                self.history.extend(rerun);
+                self.state = self.history.back()?.posterior;
+                Sequencing::OosmRerun
+            } else {
+                self.state = self.retrodicted_update(&m, f)?;
+                Sequencing::OosmRetrodicted
+            }
+        };
+        self.trim(f.window_ns);
+        self.confirmation.record(m.t_utc_ns, f.mofn);
+        self.plot_count = self.plot_count.saturating_add(1);
+        self.newest = m.origin;
+        self.note_identity(&m);
+        self.version += 1;
+        Some(seq)
+    }
+
+    /// A plot older than anything held (Bar-Shalom's one-step out-of-sequence update, with the
+    /// process-noise correlation between the plot's time and now neglected), per motion model,
+    /// model probabilities unchanged:
+    /// x_b = F(−Δ) x, P_b = F(−Δ) P F(−Δ)ᵀ + Q(Δ), S = H P_b Hᵀ + R,
+    /// P_xz = P F(−Δ)ᵀ Hᵀ, K = P_xz S⁻¹, x ← x + K (z − H x_b), P ← P − K S Kᵀ.
+    fn retrodicted_update(&self, m: &Measurement, f: &Filters) -> Option<ImmState> {
+        let h = h();
+        let dt = dt_s(m.t_utc_ns, self.state.t_utc_ns());
+        let mut out = self.state;
+        for j in 0..MODES {
+            let fb = f.predictor.transition_matrix(j, dt);
+            let now = &self.state.modes[j];
+            let back = f.predictor.predict_mode(j, now, m.t_utc_ns);
+            let s = h * back.p * h.transpose() + m.r;
+            let s = (s + s.transpose()) * 0.5;
+            let s_inv = inverse_spd(&s)?;
+            let k = now.p * fb.transpose() * h.transpose() * s_inv;
+            out.modes[j].x = now.x + k * (m.z - back.position());
+            let p = now.p - k * s * k.transpose();
+            out.modes[j].p = (p + p.transpose()) * 0.5;
+        }
+        out.is_finite().then_some(out)
+    }
+
+    fn trim(&mut self, window_ns: i64) {
+        let oldest = self.state.t_utc_ns().saturating_sub(window_ns);
+        while self.history.len() > 1
+            && self
+                .history
+                .front()
+                .is_some_and(|e| e.meas.t_utc_ns < oldest)
+        {
+            self.history.pop_front();
+            self.history_complete = false;
+        }
+    }
+
+    fn note_identity(&mut self, m: &Measurement) {
+        if let Some(h) = m.origin.altitude_m {
+            if self.altitude.is_none_or(|(t, _)| m.t_utc_ns >= t) {
+                self.altitude = Some((m.t_utc_ns, h));
+            }
+        }
+        if let Some(a) = m.origin.mode_s_address {
+            self.mode_s = match self.mode_s {
+                ModeS::Unknown => ModeS::Known(a),
+                ModeS::Known(b) if b == a => ModeS::Known(a),
+                _ => ModeS::Conflict,
+            };
+        }
+    }
+
+    pub fn altitude_m(&self) -> f64 {
+        self.altitude.map_or(f64::NAN, |(_, h)| h)
+    }
+
+    /// The Mode S address when every plot that had one agreed (0 otherwise). Reported only.
+    pub fn mode_s_address(&self) -> u32 {
+        match self.mode_s {
+            ModeS::Known(a) => a,
+            _ => 0,
+        }
+    }
+
+    /// The longest scan period among the radars whose plots the track holds.
+    pub fn scan_period_ns(&self, scan_ns_of: impl Fn(usize) -> i64) -> i64 {
+        self.history
+            .iter()
+            .map(|e| scan_ns_of(e.meas.origin.radar_index))
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Radars (bit = index) that contributed within `scan_ns` of the track's time.
+    pub fn radar_mask(&self, scan_ns: i64) -> u32 {
+        let from = self.state.t_utc_ns().saturating_sub(scan_ns);
+        self.history
+            .iter()
+            .filter(|e| e.meas.t_utc_ns > from)
+            .fold(0u32, |m, e| {
+                m | 1u32
+                    .checked_shl(e.meas.origin.radar_index as u32)
+                    .unwrap_or(0)
+            })
+    }
+}

@@ -1,0 +1,637 @@
+//! The tracker: plots of all radars in, system-track updates out (method rule M8's last step,
+//! "target integration of corrected plots with a gate").
+//!
+//! Per batch (the plots of one radar's antenna sector, or a single plot):
+//!
+//! 1. every plot is counted, validated (`Plot::validate`, then the per-radar order check
+//!    `PlotOrderCheck`), corrected (M7a/M7b, [`crate::corrector`]) and placed in the system
+//!    plane ([`crate::measurement`]); a plot that fails is counted per [`Rejection`] reason;
+//! 2. the tracker's clock moves to the batch's newest plot: tracks due for deletion are
+//!    deleted ([`crate::deleter`], M of N failure), and spatial-index positions are refreshed;
+//! 3. each plot's candidate tracks come from the spatial index; each candidate is predicted to
+//!    the plot's time ([`crate::predictor`], an interacting multiple model filter: straight
+//!    flight and left/right coordinated turns) and gated ([`crate::gate`]) with the union of
+//!    its models' gates, each cut at `max_gate_radius_m`;
+//! 4. the batch is associated ([`crate::associator`]), the tracks updated in plot-time order
+//!    ([`crate::updater`]), and the plots left over start tentative tracks
+//!    ([`crate::initiator`]).
+//!
+//! A [`Target`] is returned for every track update: initiation (tentative), each fused plot,
+//! and deletion (status `Deleted`, the state predicted to the time the track fell due, which
+//! is also its `time_utc_ns`).
+//!
+//! Out-of-sequence plots (older than a track's last update, as happens in live mode when
+//! radars' plots interleave) are never dropped: within `oosm_window_s` the track is re-run
+//! from the state before the plot with the plot in its place (identical to in-order
+//! processing); older ones get a one-step retrodicted update. Both are counted.
+//!
+//! Spatial index: a track is indexed at its combined position at a reference time t_i and
+//! re-indexed once it may have moved `reindex_distance_m` (D) since (at the speed of its
+//! fastest model, which bounds the combined prediction's motion), so for any plot at t ≥ t_i
+//! its predicted position is within D of the indexed one. A plot at t is looked up with radius
+//! G + D + v_max (t_clock − t)⁺, G = `max_gate_radius_m` (the cut applied to every gate, index
+//! or not), v_max = `max_speed_mps` for plots older than the clock. In-sequence lookups are
+//! therefore exactly those of a brute-force pass (a test checks the whole output is
+//! identical); out-of-sequence ones are exact for tracks slower than v_max less the filter's
+//! corrections since the plot's time, which the generous default bound covers.
+
+use crate::associator::{Associator, Hypothesis};
+use crate::config::{ConfigError, TrackerConfig};
+use crate::corrector::{AppliedCorrection, CorrectionTable, Corrector};
+use crate::deleter::{Deleter, MissedScansDeleter, TrackActivity};
+use crate::gate::{Gate, GateScore};
+use crate::initiator::{Initiator, MofN, SinglePointInitiator};
+use crate::measurement::{MeasurementModel, SiteModel, StereographicMeasurementModel};
+use crate::predictor::{ImmPredictor, MotionModel, Predictor};
+use crate::spatial_index::{SpatialIndex, UniformGrid};
+use crate::track::{Filters, Sequencing, Track};
+use crate::types::{Measurement, PlotOrigin, MODES};
+use crate::updater::{ImmKalmanUpdater, MeasurementPrediction, Updater};
+use boresight_geo::{Geodetic, PlaneXy, Stereographic};
+use boresight_wire::plot::PlotOrderCheck;
+use boresight_wire::{
+    Plot, PlotFlags, PlotRejection, RadarSet, RadarSite, SystemOrigin, Target, TargetStatus,
+    MAX_RADARS,
+};
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap};
+
+/// Why a plot was not used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Rejection {
+    /// `Plot::validate` or the per-radar order check refused it.
+    Invalid(PlotRejection),
+    /// Valid on its own, but its range and altitude fit no geometry (or the corrected range is not positive).
+    Unmeasurable,
+}
+
+impl Rejection {
+    pub const COUNT: usize = PlotRejection::ALL.len() + 1;
+
+    /// Every reason, in the order of [`TrackerStats::plots_rejected`].
+    pub fn all() -> [Rejection; Self::COUNT] {
+        let mut out = [Rejection::Unmeasurable; Self::COUNT];
+        for (i, r) in PlotRejection::ALL.iter().enumerate() {
+            out[i] = Rejection::Invalid(*r);
+        }
+        out
+    }
+
+    pub fn index(self) -> usize {
+        match self {
+            Rejection::Invalid(r) => r.index(),
+            Rejection::Unmeasurable => PlotRejection::ALL.len(),
+        }
+    }
+
+    /// Short stable name for reports (snake_case).
+    pub fn name(self) -> &'static str {
+        match self {
+            Rejection::Invalid(r) => r.name(),
+            Rejection::Unmeasurable => "unmeasurable",
+        }
+    }
+}
+
+/// Counters of a tracker. `plots_received = rejected + associated + initiated` always holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TrackerStats {
+    pub plots_received: u64,
+    /// Per [`Rejection::index`].
+    pub plots_rejected: [u64; Rejection::COUNT],
+    /// Plots fused into an existing track (out-of-sequence ones included).
+    pub plots_associated: u64,
+    /// Plots that started a track.
+    pub plots_initiated: u64,
+    /// Associated plots older than their track's last update (re-run or retrodicted).
+    pub plots_out_of_sequence: u64,
+    /// Of those, fused by a retrodicted update (older than the re-run window).
+    pub plots_retrodicted: u64,
+    /// Accepted plots by correction: corrected here (M7a), at source (M7b), or fused uncorrected.
+    pub plots_corrected_central: u64,
+    pub plots_corrected_at_source: u64,
+    pub plots_uncorrected: u64,
+    pub tracks_initiated: u64,
+    pub tracks_confirmed: u64,
+    /// All deletions, tentative ones included.
+    pub tracks_deleted: u64,
+    /// Tentative tracks deleted without ever being confirmed.
+    pub tentative_tracks_dropped: u64,
+}
+
+impl TrackerStats {
+    pub fn rejected(&self, reason: Rejection) -> u64 {
+        self.plots_rejected[reason.index()]
+    }
+    pub fn rejected_total(&self) -> u64 {
+        self.plots_rejected.iter().sum()
+    }
+    /// (reason name, count) for every reason.
+    pub fn rejections(&self) -> impl Iterator<Item = (&'static str, u64)> + '_ {
+        Rejection::all()
+            .into_iter()
+            .map(|r| (r.name(), self.rejected(r)))
+    }
+}
+
+/// A queue entry: (due time, track id, track version).
+type Due = Reverse<(i64, u64, u64)>;
+
+/// The fusion engine. See the module documentation for the flow.
+pub struct Tracker {
+    config: TrackerConfig,
+    radars: RadarSet,
+    /// By radar index.
+    sites: Vec<SiteModel>,
+    model: StereographicMeasurementModel,
+    corrector: Box<dyn Corrector + Send + Sync>,
+    predictor: ImmPredictor,
+    updater: ImmKalmanUpdater,
+    gate: Box<dyn Gate + Send + Sync>,
+    associator: Box<dyn Associator + Send + Sync>,
+    initiator: SinglePointInitiator,
+    deleter: MissedScansDeleter,
+    mofn: MofN,
+    order: PlotOrderCheck,
+    tracks: BTreeMap<u64, Track>,
+    index: UniformGrid,
+    reindex_queue: BinaryHeap<Due>,
+    delete_queue: BinaryHeap<Due>,
+    next_track_id: u64,
+    /// Newest measurement time processed, UTC ns.
+    clock_utc_ns: i64,
+    stats: TrackerStats,
+    candidates: Vec<u64>,
+}
+
+fn check_site(s: &RadarSite) -> Result<(), ConfigError> {
+    let bad = |what| Err(ConfigError::BadSite { id: s.id, what });
+    if !(s.lat_deg.is_finite()
+        && s.lat_deg.abs() <= 90.0
+        && s.lon_deg.is_finite()
+        && s.alt_m.is_finite())
+    {
+        return bad("position is not a finite latitude/longitude/altitude");
+    }
+    if !(s.sigma_range_m.is_finite() && s.sigma_range_m > 0.0) {
+        return bad("sigma_range_m must be positive");
+    }
+    if !(s.sigma_azimuth_rad.is_finite() && s.sigma_azimuth_rad > 0.0) {
+        return bad("sigma_azimuth_rad must be positive");
+    }
+    if !(s.scan_period_s.is_finite() && s.scan_period_s > 0.0 && s.scan_period_s < 3600.0) {
+        return bad("scan_period_s must be in (0, 3600)");
+    }
+    Ok(())
+}
+
+impl Tracker {
+    /// A tracker for these radars (any order; radar indices follow the sorted ids), with the
+    /// system plane tangent at `origin`. Fails on an invalid configuration, no or too many
+    /// sites, a duplicate or zero radar id, a site with non-finite or non-positive figures, or
+    /// a non-finite origin.
+    pub fn new(
+        sites: Vec<RadarSite>,
+        origin: SystemOrigin,
+        config: TrackerConfig,
+    ) -> Result<Self, ConfigError> {
+        config.validate()?;
+        if sites.is_empty() {
+            return Err(ConfigError::NoSites);
+        }
+        if sites.len() > MAX_RADARS {
+            return Err(ConfigError::TooManySites(sites.len()));
+        }
+        if !(origin.lat_deg.is_finite()
+            && origin.lat_deg.abs() < 90.0
+            && origin.lon_deg.is_finite()
+            && origin.alt_m.is_finite())
+        {
+            return Err(ConfigError::BadOrigin);
+        }
+        let mut sites = sites;
+        sites.sort_by_key(|s| s.id);
+        for (i, s) in sites.iter().enumerate() {
+            if s.id == 0 || (i > 0 && sites[i - 1].id == s.id) {
+                return Err(ConfigError::BadRadarId(s.id));
+            }
+            check_site(s)?;
+        }
+        let radars = RadarSet::new(sites.iter().map(|s| s.id));
+        let plane = Stereographic::new(Geodetic::from_degrees(
+            origin.lat_deg,
+            origin.lon_deg,
+            origin.alt_m,
+        ));
+        let site_models = sites
+            .iter()
+            .enumerate()
+            .map(|(i, s)| SiteModel::new(s, i, &plane))
+            .collect();
+        let turn = |w: f64| MotionModel::CoordinatedTurn {
+            turn_rate_rad_s: w,
+            accel_psd_m2_per_s3: config.turn_accel_psd_m2_per_s3,
+        };
+        let predictor = ImmPredictor {
+            models: [
+                MotionModel::ConstantVelocity {
+                    accel_psd_m2_per_s3: config.quiet_accel_psd_m2_per_s3,
+                },
+                turn(config.turn_rate_rad_s),
+                turn(-config.turn_rate_rad_s),
+            ],
+            quiet_mean_s: config.quiet_mean_duration_s,
+            turn_mean_s: config.turn_mean_duration_s,
+        };
+        Ok(Self {
+            model: StereographicMeasurementModel {
+                plane,
+                assumed_altitude_m: config.assumed_altitude_m,
+                assumed_altitude_sigma_m: config.assumed_altitude_sigma_m,
+            },
+            corrector: config.corrector(),
+            predictor,
+            updater: ImmKalmanUpdater,
+            gate: config.gate_role(),
+            associator: config.associator(),
+            initiator: SinglePointInitiator {
+                initial_velocity_sigma_mps: config.initial_velocity_sigma_mps,
+                probabilities: predictor.stationary(),
+            },
+            deleter: MissedScansDeleter {
+                missed_scans: config.delete_after_missed_scans,
+            },
+            mofn: MofN {
+                m: config.confirm_m,
+                n: config.confirm_n,
+            },
+            order: PlotOrderCheck::new(&radars),
+            tracks: BTreeMap::new(),
+            index: UniformGrid::new(config.grid_cell_m),
+            reindex_queue: BinaryHeap::new(),
+            delete_queue: BinaryHeap::new(),
+            next_track_id: 1,
+            clock_utc_ns: i64::MIN,
+            stats: TrackerStats::default(),
+            candidates: Vec::new(),
+            sites: site_models,
+            radars,
+            config,
+        })
+    }
+
+    pub fn config(&self) -> &TrackerConfig {
+        &self.config
+    }
+    pub fn radars(&self) -> &RadarSet {
+        &self.radars
+    }
+    pub fn stats(&self) -> &TrackerStats {
+        &self.stats
+    }
+    /// The system plane (for placing truth or displays in the same coordinates).
+    pub fn plane(&self) -> &Stereographic {
+        &self.model.plane
+    }
+    /// Newest measurement time processed (`None` before the first plot).
+    pub fn clock_utc_ns(&self) -> Option<i64> {
+        (self.clock_utc_ns != i64::MIN).then_some(self.clock_utc_ns)
+    }
+    pub fn track_count(&self) -> usize {
+        self.tracks.len()
+    }
+
+    /// The current state of every track (not predicted), in track-id order.
+    pub fn snapshot(&self) -> Vec<Target> {
+        self.tracks
+            .values()
+            .map(|t| self.target_of(t, None))
+            .collect()
+    }
+
+    /// Processes one batch: the plots of one radar's sector, or a single plot (live mode).
+    /// Returns a [`Target`] for every track update it caused (see the module documentation),
+    /// deletions of tracks that fell due by the batch's newest plot first. `corrections` is
+    /// the latest table received (M7a); plots corrected at source (M7b) are not corrected
+    /// again. Each radar's plots must come in its own order (the tracker checks it and counts
+    /// violations); radars may interleave in any order.
+    pub fn process_batch(&mut self, plots: &[Plot], corrections: &CorrectionTable) -> Vec<Target> {
+        let mut out = Vec::new();
+        let mut batch: Vec<Measurement> = Vec::with_capacity(plots.len());
+        for plot in plots {
+            self.stats.plots_received += 1;
+            match self.measure(plot, corrections) {
+                Ok(m) => batch.push(m),
+                Err(r) => self.stats.plots_rejected[r.index()] += 1,
+            }
+        }
+        let Some(newest) = batch.iter().map(|m| m.t_utc_ns).max() else {
+            return out;
+        };
+        self.advance(newest, &mut out);
+
+        let mut hypotheses = Vec::new();
+        for (i, m) in batch.iter().enumerate() {
+            self.hypothesise(i, m, &mut hypotheses);
+        }
+        let assignments = self.associator.associate(&hypotheses);
+        let mut updates: Vec<(i64, usize, u64)> = assignments
+            .iter()
+            .map(|a| (batch[a.plot].t_utc_ns, a.plot, a.track))
+            .collect();
+        updates.sort_unstable();
+        let mut taken = vec![false; batch.len()];
+        for (_, i, track_id) in updates {
+            taken[i] = self.update_track(track_id, batch[i], &mut out);
+        }
+        for (m, _) in batch.iter().zip(&taken).filter(|(_, t)| !**t) {
+            self.start_track(*m, &mut out);
+        }
+        out
+    }
+
+    /// Moves the clock to `t_utc_ns` without plots (a watermark, or the end of the stream):
+    /// deletes the tracks due by then. Returns their `Deleted` updates.
+    pub fn advance_to(&mut self, t_utc_ns: i64) -> Vec<Target> {
+        let mut out = Vec::new();
+        self.advance(t_utc_ns, &mut out);
+        out
+    }
+
+    fn measure(
+        &mut self,
+        plot: &Plot,
+        corrections: &CorrectionTable,
+    ) -> Result<Measurement, Rejection> {
+        plot.validate(&self.radars).map_err(Rejection::Invalid)?;
+        let index = self
+            .radars
+            .index_of(plot.radar_id)
+            .ok_or(Rejection::Invalid(PlotRejection::UnknownRadar))?;
+        self.order.check(index, plot).map_err(Rejection::Invalid)?;
+        let site = &self.sites[index];
+        let corrected = self.corrector.correct(plot, corrections);
+        let altitude_m = plot.altitude_m();
+        let placed = self
+            .model
+            .measure(site, &corrected, altitude_m)
+            .map_err(|_| Rejection::Unmeasurable)?;
+        match corrected.applied {
+            AppliedCorrection::Central { .. } => self.stats.plots_corrected_central += 1,
+            AppliedCorrection::AtSource { .. } => self.stats.plots_corrected_at_source += 1,
+            AppliedCorrection::None => self.stats.plots_uncorrected += 1,
+        }
+        Ok(Measurement {
+            z: placed.z,
+            r: placed.r,
+            t_utc_ns: plot.measured_utc_ns,
+            origin: PlotOrigin {
+                radar_id: plot.radar_id,
+                radar_index: index,
+                sequence: plot.sequence,
+                published_mono_ns: plot.published_mono_ns,
+                truth_id: plot.truth_id,
+                mode_s_address: plot
+                    .has(PlotFlags::MODE_S_VALID)
+                    .then_some(plot.mode_s_address),
+                altitude_m,
+            },
+        })
+    }
+
+    fn hypothesise(&mut self, plot: usize, m: &Measurement, out: &mut Vec<Hypothesis>) {
+        let g = self.config.max_gate_radius_m;
+        let mut candidates = std::mem::take(&mut self.candidates);
+        if self.config.use_spatial_index {
+            let lag_s = (self.clock_utc_ns.saturating_sub(m.t_utc_ns)).max(0) as f64 * 1e-9;
+            let radius = g + self.config.reindex_distance_m + self.config.max_speed_mps * lag_s;
+            self.index.query(
+                PlaneXy {
+                    x_m: m.z[0],
+                    y_m: m.z[1],
+                },
+                radius,
+                &mut candidates,
+            );
+        } else {
+            candidates.clear();
+            candidates.extend(self.tracks.keys());
+        }
+        for &id in &candidates {
+            let Some(track) = self.tracks.get(&id) else {
+                continue;
+            };
+            let predicted = track.state_at(m.t_utc_ns, &self.predictor);
+            let Some(mps) = self.updater.predict_measurement(&predicted, m) else {
+                continue;
+            };
+            // Union of the mode-matched gates, each cut at G.
+            let admitted = mps
+                .iter()
+                .any(|mp| mp.innovation.norm() <= g && self.gate.gate(mp).is_some());
+            if !admitted {
+                continue;
+            }
+            let parts: [(f64, MeasurementPrediction); MODES] =
+                std::array::from_fn(|j| (predicted.probabilities[j], mps[j]));
+            if let Some(score) = GateScore::of_mixture(&parts) {
+                out.push(Hypothesis {
+                    plot,
+                    track: id,
+                    score,
+                });
+            }
+        }
+        self.candidates = candidates;
+    }
+
+    fn scan_ns(&self, radar_index: usize) -> i64 {
+        self.sites.get(radar_index).map_or(0, |s| s.scan_period_ns)
+    }
+
+    fn update_track(&mut self, id: u64, m: Measurement, out: &mut Vec<Target>) -> bool {
+        let window_ns = (self.config.oosm_window_s * 1e9) as i64;
+        let Some(track) = self.tracks.get_mut(&id) else {
+            return false;
+        };
+        let filters = Filters {
+            predictor: &self.predictor,
+            updater: &self.updater,
+            initiator: &self.initiator,
+            mofn: self.mofn,
+            window_ns,
+        };
+        let Some(seq) = track.apply(m, &filters) else {
+            return false;
+        };
+        self.stats.plots_associated += 1;
+        match seq {
+            Sequencing::InSequence => {}
+            Sequencing::OosmRerun => self.stats.plots_out_of_sequence += 1,
+            Sequencing::OosmRetrodicted => {
+                self.stats.plots_out_of_sequence += 1;
+                self.stats.plots_retrodicted += 1;
+            }
+        }
+        if !track.confirmed && track.confirmation.is_confirmed(self.mofn) {
+            track.confirmed = true;
+            self.stats.tracks_confirmed += 1;
+        }
+        let track = &self.tracks[&id];
+        out.push(self.target_of(track, None));
+        self.schedule(id);
+        true
+    }
+
+    fn start_track(&mut self, m: Measurement, out: &mut Vec<Target>) {
+        let id = self.next_track_id;
+        self.next_track_id += 1;
+        let state = self.initiator.initiate(&m);
+        let track = Track::new(id, m, state, self.scan_ns(m.origin.radar_index), self.mofn);
+        self.stats.plots_initiated += 1;
+        self.stats.tracks_initiated += 1;
+        if track.confirmed {
+            self.stats.tracks_confirmed += 1;
+        }
+        out.push(self.target_of(&track, None));
+        self.tracks.insert(id, track);
+        self.schedule(id);
+    }
+
+    /// Re-indexes a changed track and queues its re-index and deletion checks.
+    fn schedule(&mut self, id: u64) {
+        let Some(track) = self.tracks.get(&id) else {
+            return;
+        };
+        let s = track.state.combined();
+        self.index.insert(
+            id,
+            PlaneXy {
+                x_m: s.x[0],
+                y_m: s.x[1],
+            },
+        );
+        let due = self.reindex_due(s.t_utc_ns, track.state.max_speed_mps());
+        self.reindex_queue.push(Reverse((due, id, track.version)));
+        self.delete_queue
+            .push(Reverse((self.deletion_due(track), id, track.version)));
+    }
+
+    fn reindex_due(&self, t_utc_ns: i64, speed_mps: f64) -> i64 {
+        let dt_s = self.config.reindex_distance_m / speed_mps.max(1.0);
+        t_utc_ns.saturating_add((dt_s * 1e9).min(1e17) as i64)
+    }
+
+    fn deletion_due(&self, track: &Track) -> i64 {
+        let activity = TrackActivity {
+            last_update_utc_ns: track.state.t_utc_ns(),
+            scan_period_ns: track.scan_period_ns(|i| self.scan_ns(i)),
+        };
+        let missed = self.deleter.deletion_due_utc_ns(&activity);
+        if track.confirmed {
+            missed
+        } else {
+            missed.min(track.confirmation.deadline_utc_ns(self.mofn))
+        }
+    }
+
+    fn advance(&mut self, t_utc_ns: i64, out: &mut Vec<Target>) {
+        if t_utc_ns <= self.clock_utc_ns {
+            return;
+        }
+        self.clock_utc_ns = t_utc_ns;
+        let now = t_utc_ns;
+        while let Some(&Reverse((due, id, version))) = self.delete_queue.peek() {
+            if due > now {
+                break;
+            }
+            self.delete_queue.pop();
+            let Some(track) = self.tracks.get(&id) else {
+                continue;
+            };
+            if track.version != version {
+                continue;
+            }
+            // The same version has the same due time: it is due.
+            let Some(track) = self.tracks.remove(&id) else {
+                continue;
+            };
+            self.index.remove(id);
+            self.stats.tracks_deleted += 1;
+            if !track.confirmed {
+                self.stats.tentative_tracks_dropped += 1;
+            }
+            // Deleted when it fell due (not at `now`, which may be a far watermark).
+            out.push(self.target_of(&track, Some(due.max(track.state.t_utc_ns()))));
+        }
+        while let Some(&Reverse((due, id, version))) = self.reindex_queue.peek() {
+            if due > now {
+                break;
+            }
+            self.reindex_queue.pop();
+            let Some(track) = self.tracks.get(&id) else {
+                continue;
+            };
+            if track.version != version {
+                continue;
+            }
+            let predicted = self.predictor.predict(&track.state, now);
+            let s = predicted.combined();
+            self.index.insert(
+                id,
+                PlaneXy {
+                    x_m: s.x[0],
+                    y_m: s.x[1],
+                },
+            );
+            let next = self.reindex_due(now, predicted.max_speed_mps());
+            self.reindex_queue.push(Reverse((next, id, version)));
+        }
+    }
+
+    /// The published update of a track; `deleted_at`: its last update, predicted to then.
+    fn target_of(&self, track: &Track, deleted_at: Option<i64>) -> Target {
+        let state = match deleted_at {
+            Some(t) => self.predictor.predict(&track.state, t),
+            None => track.state,
+        }
+        .combined();
+        let p = &state.p;
+        let status = match (deleted_at, track.confirmed) {
+            (Some(_), _) => TargetStatus::Deleted,
+            (None, true) => TargetStatus::Confirmed,
+            (None, false) => TargetStatus::Tentative,
+        };
+        let scan_ns = track.scan_period_ns(|i| self.scan_ns(i));
+        Target {
+            track_id: track.id,
+            time_utc_ns: state.t_utc_ns,
+            newest_plot_published_mono_ns: track.newest.published_mono_ns,
+            newest_plot_truth_id: track.newest.truth_id,
+            newest_plot_sequence: track.newest.sequence,
+            x_m: state.x[0],
+            y_m: state.x[1],
+            vx_mps: state.x[2],
+            vy_mps: state.x[3],
+            covariance: [
+                p[(0, 0)],
+                p[(0, 1)],
+                p[(0, 2)],
+                p[(0, 3)],
+                p[(1, 1)],
+                p[(1, 2)],
+                p[(1, 3)],
+                p[(2, 2)],
+                p[(2, 3)],
+                p[(3, 3)],
+            ],
+            altitude_m: track.altitude_m(),
+            plot_count: track.plot_count,
+            radar_mask: track.radar_mask(scan_ns),
+            mode_s_address: track.mode_s_address(),
+            newest_plot_radar_id: track.newest.radar_id,
+            status: status as u8,
+            _reserved: 0,
+        }
+    }
+}
