@@ -105,6 +105,11 @@ enum Command {
         #[arg(long, default_value_t = crate::evaluation::WIDE_GATE_M)]
         wide_gate_m: f64,
     },
+    /// Benchmarks: accuracy of the calibrator against the Cramér–Rao bound.
+    Bench {
+        #[command(subcommand)]
+        which: BenchCommand,
+    },
     /// Starts one publisher per radar, the calibrator and the integrator as separate
     /// processes, watches them, and prints the report.
     Demo {
@@ -120,6 +125,26 @@ enum Command {
         /// iceoryx2 prefix of the run (default: a fresh one per run).
         #[arg(long)]
         prefix: Option<String>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Monte Carlo over seeds of the default and a two-radar long-baseline scenario,
+    /// in-process: bias, RMSE and RMSE/√CRLB per radar and estimator.
+    Accuracy {
+        #[arg(long, default_value_t = 50)]
+        seeds: u32,
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
+        /// Worker threads (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// The calibrator's minimum crossing angle, degrees.
+        #[arg(long, default_value_t = 10.0)]
+        min_crossing_angle_deg: f64,
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -223,6 +248,20 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
                     report.target_updates_published
                 );
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Bench { which: BenchCommand::Accuracy { seeds, first_seed, threads, min_crossing_angle_deg, json } } => {
+            use boresight_bench::accuracy;
+            let args = accuracy::AccuracyArgs { seeds, first_seed, threads, ..accuracy::AccuracyArgs::default() };
+            let config = boresight_calibrator::CalibratorConfig { min_crossing_angle_deg, ..Default::default() };
+            let started = std::time::Instant::now();
+            let report = accuracy::run_with_config(&args, &config)?;
+            if json {
+                print_json(&report)?;
+            } else {
+                print!("{}", accuracy::render_text(&report));
+            }
+            eprintln!("bench accuracy: {seeds} seeds in {:.1} s wall", started.elapsed().as_secs_f64());
             Ok(ExitCode::SUCCESS)
         }
         Command::Demo { scenario, json, timeout_s, prefix } => {

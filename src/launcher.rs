@@ -33,7 +33,17 @@ struct Managed {
 impl Managed {
     fn spawn(name: &str, args: &[String]) -> anyhow::Result<Self> {
         let exe = std::env::current_exe().context("locating the boresight binary")?;
-        let mut child = Command::new(exe)
+        let mut command = Command::new(exe);
+        // A child must not outlive the launcher, even one killed with SIGKILL.
+        // SAFETY: prctl in the forked child before exec only sets its parent-death signal.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            command.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
+        let mut child = command
             .args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())

@@ -33,6 +33,21 @@ fn short_demo_delivers_every_plot_and_leaves_no_shared_memory() {
     assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
 }
 
+/// The method's claimed effect (M9), measured: issue 4's goals.
+fn check_fusion_goals(r: &serde_json::Value) {
+    let f = &r["fusion"];
+    let get = |cfg: &str, key: &str| f[cfg][key].as_f64().unwrap_or_else(|| panic!("{cfg}.{key} in {f}"));
+    let corrected = |k| get("corrected_tight_gate", k);
+    assert!(corrected("false_merge_rate") <= 0.005, "{f}");
+    assert!(corrected("split_rate") <= 0.005, "{f}");
+    assert!(corrected("completeness") >= 0.97, "{f}");
+    // Without correction the bias makes one aircraft two under the tight gate ...
+    assert!(get("uncorrected_tight_gate", "split_rate") >= 10.0 * corrected("split_rate").max(1e-3), "{f}");
+    // ... and the wide gate costs accuracy and merges neighbours.
+    assert!(get("uncorrected_wide_gate", "rmse_m") >= 2.0 * corrected("rmse_m"), "{f}");
+    assert!(get("uncorrected_wide_gate", "false_merge_rate") > corrected("false_merge_rate"), "{f}");
+}
+
 #[test]
 fn same_scenario_and_seed_give_the_same_plot_stream() {
     let dir = scratch("determinism");
@@ -192,4 +207,17 @@ fn default_demo_estimates_every_bias_within_three_crlb_sigmas() {
         assert!(radar["crlb_sigma_deg"].as_f64().unwrap() > 0.0);
     }
     assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    check_fusion_goals(&r);
+}
+
+#[test]
+fn dense_pairs_fuse_without_merges_once_corrected() {
+    let pfx = prefix("dense");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/dense-pairs.toml");
+    let out = run(&["demo", "--scenario", path, "--json", "--prefix", &pfx], Duration::from_secs(300));
+    sweep(&pfx);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = json(&out.stdout);
+    assert_eq!(r["plots"]["lost"].as_u64(), Some(0));
+    check_fusion_goals(&r);
 }

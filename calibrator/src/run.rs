@@ -103,6 +103,11 @@ pub struct CalibratorReport {
     pub samples_used: u64,
     pub samples_rejected_by_reason: Vec<(String, u64)>,
     pub rules: Vec<(String, u64)>,
+    /// FNV-1a digest of the plot stream as delivered (radar, sequence, time, range, azimuth):
+    /// equal on every run of a scenario and seed.
+    pub delivery_digest: String,
+    /// Plots delivered older than a plot delivered before them (0 behind the watermarks).
+    pub out_of_order: u64,
     pub wall_s: f64,
 }
 
@@ -119,6 +124,9 @@ struct Shell {
     min_interval_ns: i64,
     sigma_fraction: f64,
     failure: Option<CalibratorRoleError>,
+    digest: u64,
+    newest_delivered_utc_ns: i64,
+    out_of_order: u64,
 }
 
 impl Shell {
@@ -166,8 +174,22 @@ impl Shell {
 }
 
 impl PlotSink for Shell {
+    fn flush(&mut self) {
+        // Late joiners (an integrator or a radar restarted) get the current table now.
+        if let Err(e) = boresight_wire::services::serve_late_joiners(&self.publisher) {
+            self.failure.get_or_insert(CalibratorRoleError::Publish(e.to_string()));
+        }
+    }
+
     fn plots(&mut self, plots: &[Plot]) {
         for p in plots {
+            if p.measured_utc_ns < self.newest_delivered_utc_ns {
+                self.out_of_order += 1;
+            }
+            self.newest_delivered_utc_ns = self.newest_delivered_utc_ns.max(p.measured_utc_ns);
+            for v in [u64::from(p.radar_id), p.sequence, p.measured_utc_ns as u64, p.slant_range_m.to_bits(), p.azimuth_rad.to_bits()] {
+                self.digest = (self.digest ^ v).wrapping_mul(0x0000_0100_0000_01b3);
+            }
             // Rejections are counted by the engine.
             let _ = self.engine.process_plot(p);
         }
@@ -242,6 +264,9 @@ pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRol
         min_interval_ns: (cfg.min_publish_interval_s * 1e9) as i64,
         sigma_fraction: cfg.publish_sigma_fraction,
         failure: None,
+        digest: 0xcbf2_9ce4_8422_2325,
+        newest_delivered_utc_ns: i64::MIN,
+        out_of_order: 0,
     };
     let end = intake.run(&mut shell)?;
     if let Some(e) = shell.failure.take() {
@@ -306,6 +331,8 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, resumed: bool, wa
         samples_used: shell.engine.estimates().iter().map(|e| e.samples_used).max().unwrap_or(0),
         samples_rejected_by_reason: own(stats.sample_rejection_counts()).into_iter().filter(|(_, n)| *n > 0).collect(),
         rules: own(stats.rule_counts()),
+        delivery_digest: format!("{:016x}", shell.digest),
+        out_of_order: shell.out_of_order,
         wall_s,
     }
 }

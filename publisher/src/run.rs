@@ -60,6 +60,9 @@ pub enum PublisherError {
     Send(String),
 }
 
+/// How long an M7b publisher waits at start for the calibrator's current correction table.
+pub const CORRECTION_TABLE_WAIT: Duration = Duration::from_secs(1);
+
 /// One batch to publish: its plots and the radar's watermark after it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Batch {
@@ -158,6 +161,18 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     } else {
         None
     };
+    // M7b: a radar that starts while a calibrator runs takes the current table (its history)
+    // before its first plot; without a calibrator it starts uncorrected after a short wait.
+    if let Some(corrector) = &mut m7b {
+        let wait_start = Instant::now();
+        while corrector.current.is_none() && wait_start.elapsed() < CORRECTION_TABLE_WAIT {
+            corrector.poll(&mut stats);
+            if services.node.wait(Duration::from_millis(2)).is_err() {
+                stats.terminated = true;
+                break;
+            }
+        }
+    }
     let speed = cfg.scenario.speed;
     let wall0 = Instant::now();
     let mut last_signal_check = Instant::now();

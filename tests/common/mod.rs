@@ -79,6 +79,10 @@ pub fn wait_with_deadline(child: &mut Child, deadline: Duration) {
             return;
         }
         if start.elapsed() > deadline {
+            // SIGTERM first, so a launcher stops and reaps its children; then SIGKILL.
+            // SAFETY: kill(2) on our own child.
+            unsafe { kill(child.id() as i32, 15) };
+            std::thread::sleep(Duration::from_secs(5));
             let _ = child.kill();
             let _ = child.wait();
             panic!("boresight did not finish within {deadline:?}");
@@ -99,4 +103,8 @@ pub fn json(stdout: &[u8]) -> serde_json::Value {
     let text = String::from_utf8_lossy(stdout);
     let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| panic!("no JSON in {text}"));
     serde_json::from_str(line).expect("valid JSON")
+}
+
+extern "C" {
+    fn kill(pid: i32, sig: i32) -> i32;
 }

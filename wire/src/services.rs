@@ -303,3 +303,14 @@ impl Services {
         plots.dynamic_config().number_of_subscribers()
     }
 }
+
+/// Connects correction subscribers that joined since the last send and hands them the
+/// current table (iceoryx2 delivers history only when the publisher updates its
+/// connections, which `send` does implicitly). The calibrator calls this periodically, so
+/// a late joiner gets the current corrections at once, not only at the next publication.
+pub fn serve_late_joiners(publisher: &CorrectionPublisher) -> Result<(), ServiceError> {
+    use iceoryx2::port::update_connections::UpdateConnections;
+    publisher
+        .update_connections()
+        .map_err(|e| ServiceError::Port { service: CORRECTIONS_SERVICE, cause: format!("update connections: {e:?}") })
+}

@@ -1,0 +1,106 @@
+//! Method rule M7, both ways: (a) the integrator corrects every plot centrally, (b) each
+//! radar's publisher corrects its own plots before sending them. For the same scenario,
+//! seed and correction table, both give the same fused output, bit for bit.
+//!
+//! The test process itself publishes a fixed, converged correction table (as a calibrator
+//! would, with history), so the comparison does not depend on when corrections arrive.
+
+mod common;
+use boresight_wire::{Correction, CorrectionHeader, CorrectionState, Services, Target, TargetHeader};
+use common::*;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(bin()).args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit()).spawn().expect("spawn")
+}
+
+/// Runs integrator + publishers under `prefix` with a fixed correction table; returns the
+/// targets and the integrator's report.
+fn fused(prefix: &str, scenario: &str, at_source: bool) -> (Vec<Target>, serde_json::Value) {
+    let services = Services::open(prefix, "m7_test").expect("services");
+    let table: Vec<Correction> = [(1u16, -0.30f64), (2, 0.22), (3, -0.12)]
+        .iter()
+        .map(|&(id, deg)| Correction {
+            epoch: 1,
+            radar_id: id,
+            azimuth_correction_rad: deg.to_radians(),
+            azimuth_sigma_rad: 0.001f64.to_radians(),
+            crlb_sigma_rad: 0.001f64.to_radians(),
+            samples_used: 1000,
+            state: CorrectionState::Converged as u8,
+            ..Default::default()
+        })
+        .collect();
+    let corrections = services.correction_publisher().expect("correction publisher");
+    let mut sample = corrections.loan_slice_uninit(table.len()).expect("loan");
+    *sample.user_header_mut() = CorrectionHeader { epoch: 1, published_mono_ns: 1, count: 3, _reserved: 0 };
+    sample.write_from_fn(|i| table[i]).send().expect("send");
+    let targets_sub = services.target_subscriber().expect("target subscriber");
+
+    let mut integrator = spawn(&["integrator", "--prefix", prefix, "--scenario", scenario, "--mode", "deterministic", "--json"]);
+    let mut publishers: Vec<Child> = ["1", "2", "3"]
+        .iter()
+        .map(|r| {
+            let mut args = vec!["publisher", "--prefix", prefix, "--scenario", scenario, "--radar", r, "--wait-subscribers", "1", "--json"];
+            if at_source {
+                args.push("--apply-corrections");
+            }
+            spawn(&args)
+        })
+        .collect();
+    let mut targets = Vec::new();
+    let start = Instant::now();
+    let mut ended = false;
+    while !ended {
+        assert!(start.elapsed() < Duration::from_secs(120), "no end of the target stream");
+        // Late joiners (the publishers' correction subscribers) get the table from history.
+        boresight_wire::services::serve_late_joiners(&corrections).expect("update connections");
+        while let Ok(Some(s)) = targets_sub.receive() {
+            targets.extend_from_slice(s.payload());
+            ended |= s.user_header().flags & TargetHeader::END_OF_STREAM != 0;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    for p in &mut publishers {
+        wait_with_deadline(p, Duration::from_secs(60));
+        assert!(p.wait().unwrap().success());
+    }
+    wait_with_deadline(&mut integrator, Duration::from_secs(60));
+    let out = integrator.wait_with_output().unwrap();
+    assert!(out.status.success());
+    for p in publishers {
+        let o = p.wait_with_output().unwrap();
+        let r = json(&o.stdout);
+        if at_source {
+            assert!(r["plots_corrected"].as_u64().unwrap() > 0, "{r}");
+            assert_eq!(r["plots_corrected"], r["plots_published"], "every plot corrected at its source: {r}");
+        }
+    }
+    drop(targets_sub);
+    drop(corrections);
+    drop(services);
+    (targets, json(&out.stdout))
+}
+
+#[test]
+fn central_and_source_correction_give_the_same_fused_output() {
+    let dir = scratch("m7");
+    let scenario = write(&dir, "s.toml", &short_scenario(240.0, 20, 0.0));
+    let s = scenario.to_str().unwrap();
+    let pa = prefix("m7a");
+    let (a, ra) = fused(&pa, s, false);
+    sweep(&pa);
+    let pb = prefix("m7b");
+    let (b, rb) = fused(&pb, s, true);
+    sweep(&pb);
+    let accepted = ra["plots_accepted"].as_u64().unwrap();
+    assert!(accepted > 1_000);
+    assert_eq!(ra["plots_corrected_central"].as_u64(), Some(accepted), "M7a corrects every plot centrally: {ra}");
+    assert_eq!(ra["plots_corrected_at_source"].as_u64(), Some(0));
+    assert_eq!(rb["plots_corrected_at_source"].as_u64(), Some(accepted), "M7b plots are never corrected twice: {rb}");
+    assert_eq!(rb["plots_corrected_central"].as_u64(), Some(0));
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() > 1_000);
+    assert!(a.iter().zip(&b).all(|(x, y)| x == y), "the fused outputs differ");
+}
