@@ -102,5 +102,11 @@ fn central_and_source_correction_give_the_same_fused_output() {
     assert_eq!(rb["plots_corrected_central"].as_u64(), Some(0));
     assert_eq!(a.len(), b.len());
     assert!(a.len() > 1_000);
-    assert!(a.iter().zip(&b).all(|(x, y)| x == y), "the fused outputs differ");
+    // Everything but the wall-clock publish time of the newest plot (latency bookkeeping).
+    let fused_part = |t: &Target| Target { newest_plot_published_mono_ns: 0, ..*t };
+    let differing = a.iter().zip(&b).filter(|(x, y)| fused_part(x) != fused_part(y)).count();
+    for (x, y) in a.iter().zip(&b).filter(|(x, y)| fused_part(x) != fused_part(y)).take(4) {
+        eprintln!("M7a {x:?}\nM7b {y:?}");
+    }
+    assert_eq!(differing, 0, "{differing} of {} target updates differ", a.len());
 }

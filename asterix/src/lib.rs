@@ -31,6 +31,7 @@ pub mod cat062;
 mod codec;
 mod common;
 mod error;
+pub mod mapping;
 pub mod time;
 mod uap;
 

@@ -4,7 +4,9 @@
 //! Sources: the built-in [`simulator`] (a scenario file's radars and traffic
 //! on the WGS-84 ellipsoid). The role's entry point is [`run::run`].
 
+pub mod emit;
 pub mod run;
 pub mod simulator;
+pub mod source;
 
 pub use run::{run, PublisherConfig, PublisherError, PublisherStats};

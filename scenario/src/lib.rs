@@ -10,6 +10,8 @@
 //! be given as `lat_deg`/`lon_deg`/`alt_m`. Target kinematics are given the
 //! same way: horizontal motion in the system plane, altitude above the ellipsoid.
 
+pub mod deployment;
+
 use boresight_geo::{Geodetic, PlaneXy, Stereographic};
 use boresight_wire::{RadarId, RadarSite, SystemOrigin, MAX_RADARS};
 use serde::Deserialize;

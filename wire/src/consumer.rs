@@ -72,8 +72,8 @@ impl IntakeStats {
 
 /// The consumer's side of the intake.
 pub trait PlotSink {
-    /// Accepted plots: one received batch (live), or a run of consecutive plots of
-    /// one radar in global order (deterministic).
+    /// Accepted plots of one received batch: on arrival (live), or in global order of the
+    /// batches' newest plots (deterministic).
     fn plots(&mut self, plots: &[Plot]);
     /// Called once per wake-up after the plots were delivered, and at least every
     /// `tick` while idle: publish what is due, poll other services.
@@ -100,7 +100,6 @@ pub struct PlotIntake {
     check: PlotOrderCheck,
     merge: Option<WatermarkMerge>,
     stats: IntakeStats,
-    run_buf: Vec<Plot>,
     accepted_buf: Vec<Plot>,
     tick: Duration,
 }
@@ -143,7 +142,6 @@ impl PlotIntake {
             radars,
             merge,
             stats,
-            run_buf: Vec::new(),
             accepted_buf: Vec::new(),
             tick: Duration::from_millis(100),
         })
@@ -301,21 +299,12 @@ impl PlotIntake {
         Ok(())
     }
 
-    /// Deterministic mode: hands over every plot the watermarks allow, in runs per radar.
+    /// Deterministic mode: hands over every batch the watermarks allow, whole, in order.
     fn release(&mut self, sink: &mut impl PlotSink) {
         let Some(merge) = &mut self.merge else { return };
         let now = monotonic_ns();
-        self.run_buf.clear();
-        while let Some(p) = merge.pop_ready(now) {
-            if self.run_buf.last().is_some_and(|q| q.radar_id != p.radar_id) {
-                sink.plots(&self.run_buf);
-                self.run_buf.clear();
-            }
-            self.run_buf.push(p);
-        }
-        if !self.run_buf.is_empty() {
-            sink.plots(&self.run_buf);
-            self.run_buf.clear();
+        while let Some(batch) = merge.pop_ready(now) {
+            sink.plots(&batch);
         }
     }
 }

@@ -11,15 +11,21 @@
 //! wall time (a dead or stalled process) stops holding the others back; the
 //! plots it sends later that are older than what was already released are
 //! still delivered ("late", counted), never dropped.
+//!
+//! The unit of ordering is the batch a radar sent (one plot, or one antenna
+//! sector's slice), keyed by its newest plot: a batch is released whole, so
+//! the way plots are grouped for the consumer depends only on the radars'
+//! batching, never on when the batches happened to arrive.
 
 use crate::plot::Plot;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Pending {
+    /// (newest plot's time, radar id, first plot's sequence).
     key: (i64, u16, u64),
-    plot: Plot,
+    plots: Vec<Plot>,
 }
 impl Eq for Pending {}
 impl PartialOrd for Pending {
@@ -49,6 +55,7 @@ pub struct WatermarkMerge {
     heap: BinaryHeap<Reverse<Pending>>,
     max_wait_ns: u64,
     released_up_to_utc_ns: i64,
+    pending_plots: usize,
     /// Plots delivered although older than plots already released (after a stall).
     pub late_plots: u64,
     /// Times a stalled radar stopped holding the others back.
@@ -67,6 +74,7 @@ impl WatermarkMerge {
             heap: BinaryHeap::new(),
             max_wait_ns,
             released_up_to_utc_ns: i64::MIN,
+            pending_plots: 0,
             late_plots: 0,
             stall_releases: 0,
         }
@@ -81,12 +89,12 @@ impl WatermarkMerge {
         p.watermark_utc_ns = p.watermark_utc_ns.max(watermark_utc_ns);
         p.ended |= end_of_stream;
         let id = self.radar_ids[radar_index];
-        for plot in plots {
-            if plot.measured_utc_ns < self.released_up_to_utc_ns {
-                self.late_plots += 1;
-            }
-            self.heap.push(Reverse(Pending { key: (plot.measured_utc_ns, id, plot.sequence), plot: *plot }));
-        }
+        let (Some(first), Some(newest)) = (plots.first(), plots.iter().map(|p| p.measured_utc_ns).max()) else {
+            return;
+        };
+        self.late_plots += plots.iter().filter(|p| p.measured_utc_ns < self.released_up_to_utc_ns).count() as u64;
+        self.pending_plots += plots.len();
+        self.heap.push(Reverse(Pending { key: (newest, id, first.sequence), plots: plots.to_vec() }));
     }
 
     /// Every plot older than this may be released now.
@@ -105,8 +113,8 @@ impl WatermarkMerge {
         horizon
     }
 
-    /// The next plot in global order, if every radar has moved past it.
-    pub fn pop_ready(&mut self, now_mono_ns: u64) -> Option<Plot> {
+    /// The next batch in global order, if every radar has moved past its newest plot.
+    pub fn pop_ready(&mut self, now_mono_ns: u64) -> Option<Vec<Plot>> {
         let top = self.heap.peek()?.0.key.0;
         let horizon = self.horizon(now_mono_ns);
         // A plot at exactly a radar's watermark may still have a twin at the same instant
@@ -117,7 +125,8 @@ impl WatermarkMerge {
             }
             let Reverse(p) = self.heap.pop()?;
             self.released_up_to_utc_ns = self.released_up_to_utc_ns.max(p.key.0);
-            return Some(p.plot);
+            self.pending_plots -= p.plots.len();
+            return Some(p.plots);
         }
         None
     }
@@ -142,16 +151,18 @@ impl WatermarkMerge {
         self.progress.iter().all(|p| p.ended)
     }
 
+    /// Plots held back.
     pub fn pending(&self) -> usize {
-        self.heap.len()
+        self.pending_plots
     }
 
     /// Releases everything still held (shutdown), in order.
     pub fn drain_all(&mut self) -> Vec<Plot> {
-        let mut out = Vec::with_capacity(self.heap.len());
+        let mut out = Vec::with_capacity(self.pending_plots);
         while let Some(Reverse(p)) = self.heap.pop() {
-            out.push(p.plot);
+            out.extend(p.plots);
         }
+        self.pending_plots = 0;
         out
     }
 }
@@ -178,20 +189,32 @@ mod tests {
                 for (idx, p) in order {
                     m.push_batch(idx, p.measured_utc_ns, false, std::slice::from_ref(p), 0);
                     while let Some(q) = m.pop_ready(0) {
-                        out.push(q.measured_utc_ns);
+                        out.extend(q.iter().map(|p| p.measured_utc_ns));
                     }
                 }
             }
             m.push_batch(0, 100, true, &[], 0);
             m.push_batch(1, 100, true, &[], 0);
             while let Some(q) = m.pop_ready(0) {
-                out.push(q.measured_utc_ns);
+                out.extend(q.iter().map(|p| p.measured_utc_ns));
             }
             assert!(m.is_finished());
             outputs.push(out);
         }
         assert_eq!(outputs[0], vec![10, 20, 30, 40, 50, 60]);
         assert_eq!(outputs[0], outputs[1]);
+    }
+
+    #[test]
+    fn a_batch_is_released_whole_in_order_of_its_newest_plot() {
+        let mut m = WatermarkMerge::new(&[1, 2], u64::MAX, 0);
+        m.push_batch(0, 30, false, &[plot(1, 10, 1), plot(1, 30, 2)], 0);
+        m.push_batch(1, 20, false, &[plot(2, 20, 1)], 0);
+        m.push_batch(1, 40, true, &[], 0);
+        m.push_batch(0, 40, true, &[], 0);
+        let order: Vec<Vec<i64>> =
+            std::iter::from_fn(|| m.pop_ready(0)).map(|b| b.iter().map(|p| p.measured_utc_ns).collect()).collect();
+        assert_eq!(order, vec![vec![20], vec![10, 30]]);
     }
 
     #[test]
@@ -202,7 +225,7 @@ mod tests {
         m.push_batch(1, 11, false, &[], 0);
         assert_eq!(m.pop_ready(0), None, "radar 1 may still send another plot at t=10");
         m.push_batch(0, 12, false, &[], 0);
-        assert_eq!(m.pop_ready(0).map(|p| p.measured_utc_ns), Some(10));
+        assert_eq!(m.pop_ready(0).map(|b| b[0].measured_utc_ns), Some(10));
     }
 
     #[test]
@@ -210,13 +233,13 @@ mod tests {
         let mut m = WatermarkMerge::new(&[1, 2], 1_000, 0);
         m.push_batch(0, 50, false, &[plot(1, 40, 1)], 0);
         assert_eq!(m.pop_ready(500), None);
-        assert_eq!(m.pop_ready(2_000).map(|p| p.measured_utc_ns), Some(40));
+        assert_eq!(m.pop_ready(2_000).map(|b| b[0].measured_utc_ns), Some(40));
         assert_eq!(m.stall_releases, 1);
         m.push_batch(1, 30, false, &[plot(2, 30, 1)], 2_100);
         assert_eq!(m.late_plots, 1);
         m.push_batch(0, 60, true, &[], 2_100);
         m.push_batch(1, 60, true, &[], 2_100);
-        assert_eq!(m.pop_ready(2_100).map(|p| p.measured_utc_ns), Some(30));
+        assert_eq!(m.pop_ready(2_100).map(|b| b[0].measured_utc_ns), Some(30));
         assert!(m.is_finished());
     }
 }

@@ -1,0 +1,122 @@
+//! [`Target`] (a fused system track of the integrator) → CAT062 system track record.
+//!
+//! | Target | CAT062 |
+//! |---|---|
+//! | (caller) SAC/SIC, service id | I062/010, I062/015 |
+//! | (caller) time of track information | I062/070 (see [`time_of_day_from_utc_ns`](super::time_of_day_from_utc_ns) for `time_utc_ns`) |
+//! | `x_m`, `y_m` unprojected from the system plane | I062/105 WGS-84 latitude / longitude (180/2²⁵ °) |
+//! | `x_m`, `y_m` | I062/100 system-plane x / y (0.5 m) |
+//! | `vx_mps`, `vy_mps` | I062/185 (0.25 m/s) |
+//! | `track_id` mod 2¹⁶ | I062/040 track number ([`TRACK_NUMBER_MODULUS`]) |
+//! | `status`, `radar_mask`, `newest_plot_truth_id` | I062/080 (below) |
+//! | `altitude_m` back to flight level | I062/136 measured flight level (1/4 FL), when known and credible |
+//! | `mode_s_address` | I062/380 subfield ADR, when known |
+//!
+//! I062/080 track status: CNF (tentative) set for [`TargetStatus::Tentative`], clear for
+//! confirmed and deleted; a [`TargetStatus::Deleted`] update also sets TSE (last message for
+//! this track) in the first extension. MON (multisensor) is set when more than one radar
+//! contributed over the last scan; SIM (first extension) when the track is made of
+//! simulated plots. SRC (source of calculated altitude) is 0 (no source): boresight sends no
+//! calculated altitude (I062/130, I062/135), only the measured flight level.
+//!
+//! I062/060 Mode 3/A is not filled: the wire contract's `Target` carries no Mode 3/A code.
+//! A caller that knows one sets [`Cat062Record::mode_3a`] itself.
+
+use super::MappingError;
+use crate::cat062::{AircraftDerivedData, TrackPosition, TrackStatus, TrackVelocity, WgsPosition};
+use crate::{Cat062Record, SacSic, TimeOfDay, FT_M};
+use boresight_geo::{PlaneXy, Stereographic};
+use boresight_wire::{Target, TargetStatus};
+
+/// I062/040 carries 16 bits: the track number is `track_id % TRACK_NUMBER_MODULUS`, so
+/// track numbers repeat after 65 536 tracks (a receiver tells tracks apart by number while
+/// they are alive, as with any CAT062 source).
+pub const TRACK_NUMBER_MODULUS: u64 = 1 << 16;
+
+/// The credible span of I062/136 (−15 FL to FL 1500), in 1/4 FL.
+const MEASURED_FL_QFL: std::ops::RangeInclusive<f64> = -60.0..=6000.0;
+
+/// The target as a CAT062 record of system `sac`/`sic`, service `service_id` (I062/015), at
+/// `time_of_track` (I062/070), with the WGS-84 position unprojected from the system
+/// `plane`. See the module documentation for each item.
+///
+/// Errors: a status that is not a [`TargetStatus`], a position outside the ±4194 km of
+/// I062/100 or a velocity outside the ±8192 m/s of I062/185 (or not finite).
+pub fn cat062_from_target(
+    target: &Target,
+    sac: u8,
+    sic: u8,
+    service_id: u8,
+    plane: &Stereographic,
+    time_of_track: TimeOfDay,
+) -> Result<Cat062Record, MappingError> {
+    let status = target.status().ok_or(MappingError::NotRepresentable {
+        what: "status",
+        value: f64::from(target.status),
+        valid: "1 tentative, 2 confirmed, 3 deleted",
+    })?;
+    let cartesian =
+        TrackPosition::from_m(target.x_m, target.y_m).ok_or(MappingError::NotRepresentable {
+            what: "x_m/y_m",
+            value: target.x_m.abs().max(target.y_m.abs()),
+            valid: "finite, within ±4194 km",
+        })?;
+    let velocity = TrackVelocity::from_mps(target.vx_mps, target.vy_mps).ok_or(
+        MappingError::NotRepresentable {
+            what: "vx_mps/vy_mps",
+            value: target.vx_mps.abs().max(target.vy_mps.abs()),
+            valid: "finite, within ±8192 m/s",
+        },
+    )?;
+    let g = plane.unproject(
+        &PlaneXy {
+            x_m: target.x_m,
+            y_m: target.y_m,
+        },
+        0.0,
+    );
+    let wgs84 =
+        WgsPosition::from_deg(g.lat_deg(), g.lon_deg()).ok_or(MappingError::NotRepresentable {
+            what: "latitude/longitude",
+            value: g.lat_deg(),
+            valid: "finite",
+        })?;
+
+    let sim = target.newest_plot_truth_id != 0;
+    let deleted = status == TargetStatus::Deleted;
+    let extensions = if sim || deleted {
+        vec![u8::from(sim) << 6 | u8::from(deleted) << 5]
+    } else {
+        Vec::new()
+    };
+    let track_status = TrackStatus {
+        mon: target.radar_mask.count_ones() > 1,
+        spi: false,
+        mrh: false,
+        src: 0,
+        cnf: status == TargetStatus::Tentative,
+        extensions,
+    };
+    // Target.altitude_m comes from the plots' flight levels (1/4 FL = 25 ft): back to them.
+    let measured_flight_level = Some((target.altitude_m / (25.0 * FT_M)).round())
+        .filter(|q| MEASURED_FL_QFL.contains(q))
+        .map(|q| q as i16);
+    let aircraft_derived = (target.mode_s_address != 0 && target.mode_s_address <= 0x00FF_FFFF)
+        .then(|| AircraftDerivedData {
+            adr: Some(target.mode_s_address),
+            ..AircraftDerivedData::default()
+        });
+    Ok(Cat062Record {
+        data_source: Some(SacSic::new(sac, sic)),
+        service_id: Some(service_id),
+        time_of_track: Some(time_of_track),
+        wgs84: Some(wgs84),
+        cartesian: Some(cartesian),
+        velocity: Some(velocity),
+        track_number: Some((target.track_id % TRACK_NUMBER_MODULUS) as u16),
+        track_status: Some(track_status),
+        measured_flight_level,
+        aircraft_derived,
+        ..Cat062Record::default()
+    })
+}

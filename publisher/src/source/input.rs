@@ -1,0 +1,129 @@
+//! The three kinds of input, each yielding UDP payloads (or, for a raw file, blocks) with
+//! their capture time when there is one.
+
+use super::spec::SourceSpec;
+use super::udp::UdpReceiver;
+use super::SourceError;
+use boresight_asterix::capture::{CaptureError, CaptureReader, RawAsterixReader, UdpDatagrams};
+use std::fs::File;
+use std::io::BufReader;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+/// What one look at an input gave.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum InputPoll {
+    /// A datagram (or a raw file's block), with the capture time (UTC ns) when known.
+    Datagram {
+        payload: Vec<u8>,
+        capture_utc_ns: Option<i64>,
+    },
+    /// Something unusable that was skipped: a short reason for counters and its detail.
+    Skipped {
+        reason: &'static str,
+        detail: String,
+    },
+    /// Nothing arrived within the timeout (live input only).
+    Timeout,
+    /// The recording is exhausted (also after a damaged file could not be read further).
+    End,
+}
+
+/// A short, stable name for a capture error.
+pub fn capture_error_kind(e: &CaptureError) -> &'static str {
+    match e {
+        CaptureError::Io(_) => "capture.io",
+        CaptureError::UnknownFormat { .. } => "capture.unknown_format",
+        CaptureError::Truncated { .. } => "capture.truncated",
+        CaptureError::Corrupt { .. } => "capture.corrupt",
+        CaptureError::UnsupportedLinkType(_) => "capture.unsupported_link_type",
+        CaptureError::NotIpv4(_) => "capture.not_ipv4",
+        CaptureError::NotUdp(_) => "capture.not_udp",
+        CaptureError::Ipv4Fragment { .. } => "capture.ipv4_fragment",
+        CaptureError::MalformedPacket(_) => "capture.malformed_packet",
+        CaptureError::UnknownInterface(_) => "capture.unknown_interface",
+    }
+}
+
+fn skipped(e: &CaptureError) -> InputPoll {
+    InputPoll::Skipped {
+        reason: capture_error_kind(e),
+        detail: e.to_string(),
+    }
+}
+
+/// An opened input.
+#[derive(Debug)]
+pub enum DatagramInput {
+    File(RawAsterixReader<BufReader<File>>),
+    Pcap(UdpDatagrams<CaptureReader<BufReader<File>>>),
+    Udp(UdpReceiver),
+}
+
+/// Now, UTC ns since the Unix epoch (the capture time of a live datagram).
+pub fn now_utc_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+        .unwrap_or(0)
+}
+
+impl DatagramInput {
+    /// Opens the file, capture or socket.
+    pub fn open(spec: &SourceSpec) -> Result<Self, SourceError> {
+        let open = |p: &std::path::Path| {
+            File::open(p)
+                .map(BufReader::new)
+                .map_err(|e| SourceError::Open {
+                    spec: spec.to_string(),
+                    cause: e.to_string(),
+                })
+        };
+        Ok(match spec {
+            SourceSpec::File(p) => DatagramInput::File(RawAsterixReader::new(open(p)?)),
+            SourceSpec::Pcap(p) => {
+                let reader = CaptureReader::new(open(p)?).map_err(|e| SourceError::Open {
+                    spec: spec.to_string(),
+                    cause: e.to_string(),
+                })?;
+                DatagramInput::Pcap(reader.udp())
+            }
+            SourceSpec::Udp(u) => DatagramInput::Udp(UdpReceiver::open(u)?),
+        })
+    }
+
+    /// Whether this is a recording (it ends) rather than a live feed.
+    pub fn is_recorded(&self) -> bool {
+        !matches!(self, DatagramInput::Udp(_))
+    }
+
+    /// The next datagram. A recording answers at once; a live socket waits up to
+    /// `timeout`. Only a failing socket is an error: damaged recordings are
+    /// [`InputPoll::Skipped`] (and then [`InputPoll::End`] if nothing more can be read).
+    pub fn poll(&mut self, timeout: Duration) -> Result<InputPoll, SourceError> {
+        Ok(match self {
+            DatagramInput::File(r) => match r.next() {
+                None => InputPoll::End,
+                Some(Ok(b)) => InputPoll::Datagram {
+                    payload: b.data,
+                    capture_utc_ns: None,
+                },
+                Some(Err(e)) => skipped(&e),
+            },
+            DatagramInput::Pcap(r) => match r.next() {
+                None => InputPoll::End,
+                Some(Ok(d)) => InputPoll::Datagram {
+                    payload: d.payload,
+                    capture_utc_ns: d.t_ns,
+                },
+                Some(Err(e)) => skipped(&e),
+            },
+            DatagramInput::Udp(u) => match u.recv(timeout)? {
+                Some(payload) => InputPoll::Datagram {
+                    payload,
+                    capture_utc_ns: Some(now_utc_ns()),
+                },
+                None => InputPoll::Timeout,
+            },
+        })
+    }
+}

@@ -1,0 +1,304 @@
+//! One radar's plots and watermarks out of an ASTERIX feed.
+
+use super::{SourceConfig, SourceStats};
+use crate::run::Batch;
+use boresight_asterix::mapping::{plot_from_cat048, ServiceMessage};
+use boresight_asterix::{split_blocks, Block, DecodeError, SacSic, TimeOfDayResolver};
+use boresight_wire::Plot;
+
+/// How many examples of each reason [`SourceStats::examples`] keeps.
+const EXAMPLES_PER_REASON: usize = 1;
+
+/// Turns the datagrams of a feed, in arrival order, into the [`Batch`]es of one radar
+/// (selected by its SAC/SIC): its CAT048 target reports as plots in measurement-time order,
+/// behind watermarks that follow its CAT034 north markers and sector crossings and its plot
+/// times.
+///
+/// Ordering (architecture.md, "Time, order and determinism"): each batch's watermark
+/// promises that no later batch holds a plot measured before it. Radars send the plots of a
+/// sector a little out of time order, and some after the sector's CAT034 message, so the
+/// source holds plots `reorder_window_ns` behind the newest time it has seen (from plots and
+/// from north markers / sector crossings), sorts them, and releases those at or before that
+/// horizon with the horizon as the watermark. A plot older than a watermark already given
+/// cannot be delivered without breaking the promise: it is counted as
+/// [`SourceStats::time_backwards`] and dropped (a growing count says the window is too
+/// short, or the radar's clock stepped back). With a zero window and an in-order feed, every
+/// plot goes out at once with its own time as the watermark, and every north marker or
+/// sector crossing as an empty batch with its time, which is how the simulator's `plot`
+/// batching looks.
+///
+/// Times of day become UTC through one [`TimeOfDayResolver`] per radar, started near
+/// [`SourceConfig::reference_utc_ns`], else the first datagram's capture time, else the
+/// system clock, and following the data across midnight.
+///
+/// Nothing here panics on input: a block that does not decode is counted by reason (the
+/// codec rejects a whole block when one record in it is bad, since what follows cannot be
+/// trusted) and the datagram's other blocks are kept; a record that cannot be a plot is
+/// counted by reason and its neighbours are kept. Sequence numbers are given in release
+/// order, from 1, without gaps.
+#[derive(Debug, Clone)]
+pub struct AsterixSource {
+    cfg: SourceConfig,
+    clock: Option<TimeOfDayResolver>,
+    /// Plots held behind the horizon, with their arrival number (ties keep arrival order).
+    pending: Vec<(u64, Plot)>,
+    arrivals: u64,
+    /// Newest time seen (plots and service messages), UTC ns.
+    latest_ns: Option<i64>,
+    /// Watermark of the last batch given out.
+    watermark_ns: Option<i64>,
+    next_sequence: u64,
+    ended: bool,
+    stats: SourceStats,
+}
+
+impl AsterixSource {
+    pub fn new(cfg: SourceConfig) -> Self {
+        AsterixSource {
+            stats: SourceStats {
+                radar_id: cfg.radar_id,
+                sac: cfg.sac,
+                sic: cfg.sic,
+                ..SourceStats::default()
+            },
+            cfg,
+            clock: None,
+            pending: Vec::new(),
+            arrivals: 0,
+            latest_ns: None,
+            watermark_ns: None,
+            next_sequence: 1,
+            ended: false,
+        }
+    }
+
+    pub fn config(&self) -> &SourceConfig {
+        &self.cfg
+    }
+
+    pub fn stats(&self) -> &SourceStats {
+        &self.stats
+    }
+
+    /// Counts something the input skipped (a packet that is not UDP, a damaged file).
+    pub fn skip(&mut self, reason: &'static str, detail: &str) {
+        self.stats.reject(reason, detail, EXAMPLES_PER_REASON);
+    }
+
+    fn clock(&mut self, capture_utc_ns: Option<i64>) -> &mut TimeOfDayResolver {
+        let reference = self.cfg.reference_utc_ns.or(capture_utc_ns);
+        self.clock.get_or_insert_with(|| {
+            TimeOfDayResolver::near(reference.unwrap_or_else(super::input::now_utc_ns))
+        })
+    }
+
+    /// Takes in one datagram (a UDP payload, or a block of a raw file) and its capture time;
+    /// gives the batch it completes, if any (at most one).
+    pub fn push_datagram(&mut self, payload: &[u8], capture_utc_ns: Option<i64>) -> Option<Batch> {
+        if self.ended {
+            self.stats.reject(
+                "after_end",
+                "datagram after the end of the stream",
+                EXAMPLES_PER_REASON,
+            );
+            return None;
+        }
+        self.stats.datagrams += 1;
+        self.stats.bytes += payload.len() as u64;
+        let mut service = false;
+        for raw in split_blocks(payload) {
+            let block = match raw.and_then(|b| b.decode()) {
+                Ok(b) => b,
+                Err(DecodeError::UnknownCategory { category, .. }) => {
+                    *self
+                        .stats
+                        .other_categories
+                        .entry(category.to_string())
+                        .or_default() += 1;
+                    continue;
+                }
+                Err(e) => {
+                    let reason = format!("decode.{}", e.kind());
+                    self.stats
+                        .reject(reason, &e.to_string(), EXAMPLES_PER_REASON);
+                    continue;
+                }
+            };
+            match block {
+                Block::Cat048(recs) => {
+                    for rec in recs {
+                        self.cat048(&rec, capture_utc_ns);
+                    }
+                }
+                Block::Cat034(recs) => {
+                    for rec in recs {
+                        service |= self.cat034(&rec, capture_utc_ns);
+                    }
+                }
+                Block::Cat062(_) => {
+                    *self.stats.other_categories.entry("62".into()).or_default() += 1;
+                }
+            }
+        }
+        self.release(service)
+    }
+
+    fn selected(&mut self, source: Option<SacSic>, category: u8) -> bool {
+        match source {
+            Some(s) if (s.sac, s.sic) == (self.cfg.sac, self.cfg.sic) => true,
+            Some(s) => {
+                let key = format!("CAT{category:03} {}/{}", s.sac, s.sic);
+                *self.stats.other_sources.entry(key).or_default() += 1;
+                false
+            }
+            // Without I0xx/010 the record cannot be told to be this radar's.
+            None => {
+                let reason = if category == 48 {
+                    "cat048.missing_i048_010"
+                } else {
+                    "cat034.missing_i034_010"
+                };
+                self.stats.reject(
+                    reason,
+                    "record without a data source identifier",
+                    EXAMPLES_PER_REASON,
+                );
+                false
+            }
+        }
+    }
+
+    fn cat048(&mut self, rec: &boresight_asterix::Cat048Record, capture_utc_ns: Option<i64>) {
+        if !self.selected(rec.data_source, 48) {
+            return;
+        }
+        self.stats.cat048_records += 1;
+        let radar_id = self.cfg.radar_id;
+        // The sequence number is given when the plot is released, in time order.
+        let plot = match plot_from_cat048(rec, radar_id, self.clock(capture_utc_ns), 0) {
+            Ok(p) => p,
+            Err(e) => {
+                let reason = format!("cat048.{}", e.kind());
+                self.stats
+                    .reject(reason, &e.to_string(), EXAMPLES_PER_REASON);
+                return;
+            }
+        };
+        if self.watermark_ns.is_some_and(|w| plot.measured_utc_ns < w) {
+            self.stats.time_backwards += 1;
+            return;
+        }
+        self.latest_ns = Some(
+            self.latest_ns
+                .map_or(plot.measured_utc_ns, |l| l.max(plot.measured_utc_ns)),
+        );
+        self.arrivals += 1;
+        self.pending.push((self.arrivals, plot));
+    }
+
+    /// A north marker or sector crossing moves the newest time on; returns whether the
+    /// record was one (each gives a batch, with no plot if none is due: the radar's
+    /// sector boundaries stay visible one for one).
+    fn cat034(
+        &mut self,
+        rec: &boresight_asterix::Cat034Record,
+        capture_utc_ns: Option<i64>,
+    ) -> bool {
+        if !self.selected(rec.data_source, 34) {
+            return false;
+        }
+        self.stats.cat034_records += 1;
+        let Some(msg) = ServiceMessage::of(rec) else {
+            // Other service messages (jamming strobes, ...) say nothing about time.
+            self.stats.service_other += 1;
+            return false;
+        };
+        let Some(tod) = rec.time_of_day else {
+            self.stats.reject(
+                "cat034.missing_i034_030",
+                "north marker / sector crossing without a time",
+                EXAMPLES_PER_REASON,
+            );
+            return false;
+        };
+        let t = match self.clock(capture_utc_ns).resolve(tod) {
+            Ok(t) => t,
+            Err(e) => {
+                self.stats.reject(
+                    "cat034.invalid_time_of_day",
+                    &e.to_string(),
+                    EXAMPLES_PER_REASON,
+                );
+                return false;
+            }
+        };
+        match msg {
+            ServiceMessage::NorthMarker => self.stats.north_markers += 1,
+            ServiceMessage::SectorCrossing { .. } => self.stats.sector_crossings += 1,
+        }
+        self.latest_ns = Some(self.latest_ns.map_or(t, |l| l.max(t)));
+        true
+    }
+
+    /// Gives out the plots at or before the horizon, with the horizon as the watermark:
+    /// when there are such plots, or after a north marker or sector crossing.
+    fn release(&mut self, service: bool) -> Option<Batch> {
+        let latest = self.latest_ns?;
+        let horizon = latest.saturating_sub(self.cfg.reorder_window_ns);
+        let watermark = self.watermark_ns.map_or(horizon, |w| w.max(horizon));
+        let due = self
+            .pending
+            .iter()
+            .any(|(_, p)| p.measured_utc_ns <= horizon);
+        if !due && !service {
+            return None;
+        }
+        self.pending.sort_by_key(|(n, p)| (p.measured_utc_ns, *n));
+        let split = self
+            .pending
+            .partition_point(|(_, p)| p.measured_utc_ns <= horizon);
+        let plots = self.take(split);
+        Some(self.batch(watermark, plots))
+    }
+
+    fn take(&mut self, n: usize) -> Vec<Plot> {
+        self.pending
+            .drain(..n)
+            .map(|(_, p)| {
+                let seq = self.next_sequence;
+                self.next_sequence += 1;
+                Plot { sequence: seq, ..p }
+            })
+            .collect()
+    }
+
+    fn batch(&mut self, watermark_utc_ns: i64, plots: Vec<Plot>) -> Batch {
+        self.watermark_ns = Some(watermark_utc_ns);
+        self.stats.batches += 1;
+        self.stats.plots += plots.len() as u64;
+        Batch {
+            watermark_utc_ns,
+            plots,
+        }
+    }
+
+    /// The end of the stream: every plot still held, in time order, with the newest time
+    /// seen as the watermark (`None` when there is nothing left to say). Datagrams pushed
+    /// afterwards are counted and ignored.
+    pub fn finish(&mut self) -> Option<Batch> {
+        if self.ended {
+            return None;
+        }
+        self.ended = true;
+        self.stats.end_of_stream = true;
+        let latest = self.latest_ns?;
+        let watermark = self.watermark_ns.map_or(latest, |w| w.max(latest));
+        if self.pending.is_empty() && self.watermark_ns == Some(watermark) {
+            return None;
+        }
+        self.pending.sort_by_key(|(n, p)| (p.measured_utc_ns, *n));
+        let n = self.pending.len();
+        let plots = self.take(n);
+        Some(self.batch(watermark, plots))
+    }
+}
