@@ -20,8 +20,11 @@ struct Cli {
 #[derive(clap::Args, Debug, Clone)]
 struct Common {
     /// Scenario file (TOML); the embedded default when omitted.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "config")]
     scenario: Option<PathBuf>,
+    /// Deployment file (TOML): real radars and their ASTERIX sources, instead of a scenario.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// iceoryx2 prefix shared by the processes of one deployment.
     #[arg(long, env = "BORESIGHT_PREFIX", default_value = "boresight")]
     prefix: String,
@@ -73,6 +76,18 @@ enum Command {
         /// before publishing them.
         #[arg(long)]
         apply_corrections: bool,
+        /// Send the simulated radar as a real one would, over UDP instead of shared memory:
+        /// CAT048 plots and CAT034 sector messages to udp://GROUP:PORT[?iface=ADDR].
+        #[arg(long, conflicts_with = "config")]
+        emit: Option<String>,
+        /// SAC/SIC the emitted ASTERIX carries (default: SAC 0, SIC = radar id).
+        #[arg(long, default_value_t = 0)]
+        sac: u8,
+        #[arg(long)]
+        sic: Option<u8>,
+        /// With --config: stop a live source after this many seconds.
+        #[arg(long)]
+        duration_s: Option<f64>,
     },
     /// Estimates every radar's alignment error from synchronized samples.
     Calibrator {
@@ -104,6 +119,32 @@ enum Command {
         /// The baseline's fixed window, metres (with --fusion uncorrected-wide-gate).
         #[arg(long, default_value_t = crate::evaluation::WIDE_GATE_M)]
         wide_gate_m: f64,
+        /// Send the fused targets as ASTERIX CAT062 to udp://ADDR:PORT[?iface=ADDR] or file:PATH.
+        #[arg(long)]
+        cat062: Option<String>,
+        /// SAC/SIC of the CAT062 output.
+        #[arg(long, default_value_t = 0)]
+        cat062_sac: u8,
+        #[arg(long, default_value_t = 100)]
+        cat062_sic: u8,
+    },
+    /// Runs the pipeline on real radar sources (ASTERIX files, pcap, live UDP) described by a
+    /// deployment file, and prints the report (without truth).
+    Run {
+        /// The deployment file.
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// Stop live sources after this many seconds (recordings end on their own).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Stop everything and fail after this many seconds.
+        #[arg(long, default_value_t = 3600.0)]
+        timeout_s: f64,
+        /// iceoryx2 prefix of the run (default: a fresh one per run).
+        #[arg(long)]
+        prefix: Option<String>,
     },
     /// Benchmarks: accuracy of the calibrator against the Cramér–Rao bound.
     Bench {
@@ -130,6 +171,8 @@ enum Command {
 
 #[derive(Subcommand, Debug)]
 enum BenchCommand {
+    #[command(flatten)]
+    Perf(crate::bench_cli::PerfCommand),
     /// Monte Carlo over seeds of the default and a two-radar long-baseline scenario,
     /// in-process: bias, RMSE and RMSE/√CRLB per radar and estimator.
     Accuracy {
@@ -152,6 +195,20 @@ fn load(path: &Option<PathBuf>) -> anyhow::Result<Scenario> {
     Ok(Scenario::load(path.as_deref())?)
 }
 
+/// The radars a consumer role knows: from the deployment file, or from the scenario.
+fn radars_of(common: &Common) -> anyhow::Result<(Vec<boresight_wire::RadarSite>, boresight_wire::SystemOrigin)> {
+    match &common.config {
+        Some(path) => {
+            let d = boresight_scenario::deployment::Deployment::from_file(path)?;
+            Ok((d.sites(), d.origin))
+        }
+        None => {
+            let s = load(&common.scenario)?;
+            Ok((s.sites(), s.origin))
+        }
+    }
+}
+
 fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
     println!("{}", serde_json::to_string(value).context("serialising the result")?);
     Ok(())
@@ -170,8 +227,39 @@ pub fn main() -> ExitCode {
 
 fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Publisher { common, radar, wait_subscribers, wait_timeout_s, apply_corrections } => {
+        Command::Bench { which: BenchCommand::Perf(c) } => crate::bench_cli::dispatch(c),
+        Command::Publisher { common, radar, wait_subscribers, wait_timeout_s, apply_corrections, emit, sac, sic, duration_s } => {
+            if let Some(path) = &common.config {
+                let deployment = boresight_scenario::deployment::Deployment::from_file(path)?;
+                let deployed = deployment.radar(radar).with_context(|| format!("radar {radar} is not in {}", path.display()))?;
+                let spec = boresight_publisher::source::SourceSpec::parse(&deployed.source)?;
+                let cfg = boresight_publisher::feeds::FeedConfig {
+                    prefix: common.prefix,
+                    radar_id: radar,
+                    spec,
+                    source: boresight_publisher::source::SourceConfig::from_deployed(deployed),
+                    wait_subscribers,
+                    wait_timeout: Duration::from_secs_f64(wait_timeout_s.max(0.0)),
+                    duration: duration_s.map(|d| Duration::from_secs_f64(d.max(0.0))),
+                };
+                let report = boresight_publisher::feeds::run_feed(&cfg)?;
+                if common.json {
+                    print_json(&report)?;
+                } else {
+                    eprintln!("publisher {radar}: {} plots from {}", report.publisher.plots_published, deployed.source);
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
             let scenario = load(&common.scenario)?;
+            if let Some(target) = emit {
+                let report = boresight_publisher::feeds::run_emit(&scenario, radar, &target, sac, sic.unwrap_or(radar as u8))?;
+                if common.json {
+                    print_json(&report)?;
+                } else {
+                    eprintln!("publisher {radar}: {} plots in {} datagrams to {target}", report.publisher.plots_published, report.emit.datagrams);
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
             let cfg = boresight_publisher::PublisherConfig {
                 prefix: common.prefix,
                 radar_id: radar,
@@ -197,8 +285,8 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Calibrator { common, state, estimator, publish_period_s } => {
-            let scenario = load(&common.scenario)?;
-            let mut cfg = boresight_calibrator::CalibratorRoleConfig::new(&common.prefix, scenario.sites(), scenario.origin);
+            let (sites, origin) = radars_of(&common)?;
+            let mut cfg = boresight_calibrator::CalibratorRoleConfig::new(&common.prefix, sites, origin);
             cfg.state_path = state;
             cfg.publish_period_s = publish_period_s;
             cfg.engine.estimator = match estimator {
@@ -211,10 +299,10 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             } else {
                 for r in &report.radars {
                     eprintln!(
-                        "calibrator: radar {} bias {:+.4}° ± {:.4}° (CRLB {}) from {} samples, {}",
+                        "calibrator: radar {} bias {:+.4}° ± {} (CRLB {}) from {} samples, {}",
                         r.id,
                         r.estimated_azimuth_bias_deg,
-                        r.estimated_sigma_deg,
+                        r.estimated_sigma_deg.map_or("n/a".to_string(), |c| format!("{c:.4}°")),
                         r.crlb_sigma_deg.map_or("n/a".to_string(), |c| format!("{c:.4}°")),
                         r.samples,
                         r.state
@@ -223,9 +311,10 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Integrator { common, mode, fusion, gate_probability, wide_gate_m } => {
-            let scenario = load(&common.scenario)?;
-            let mut cfg = boresight_integrator::IntegratorRoleConfig::new(&common.prefix, scenario.sites(), scenario.origin);
+        Command::Integrator { common, mode, fusion, gate_probability, wide_gate_m, cat062, cat062_sac, cat062_sic } => {
+            let (sites, origin) = radars_of(&common)?;
+            let mut cfg = boresight_integrator::IntegratorRoleConfig::new(&common.prefix, sites, origin);
+            cfg.cat062 = cat062.map(|d| (d, cat062_sac, cat062_sic));
             cfg.delivery = match mode {
                 IntegratorMode::Live => boresight_wire::consumer::Delivery::Live,
                 IntegratorMode::Deterministic => {
@@ -263,6 +352,10 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             }
             eprintln!("bench accuracy: {seeds} seeds in {:.1} s wall", started.elapsed().as_secs_f64());
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Run { config, json, duration, timeout_s, prefix } => {
+            let deployment = boresight_scenario::deployment::Deployment::from_file(&config)?;
+            launcher::run_deployment(&deployment, &config, json, duration, Duration::from_secs_f64(timeout_s.max(1.0)), prefix)
         }
         Command::Demo { scenario, json, timeout_s, prefix } => {
             let loaded = load(&scenario)?;

@@ -140,3 +140,28 @@ pub fn fusion_block(scenario: &Scenario, truth: &Truth, live_targets: &[Target])
         aircraft_observed: truth.intervals.len(),
     })
 }
+
+/// The fusion block with the target streams behind it: the baselines replayed, and the live
+/// run's (corrected + tight gate), for the HTML report's fused-tracks figure.
+pub struct FusionRuns {
+    pub block: FusionBlock,
+    pub uncorrected_wide_gate: Vec<Target>,
+    pub uncorrected_tight_gate: Vec<Target>,
+}
+
+/// As [`fusion_block`], keeping the baselines' targets.
+pub fn fusion_runs(scenario: &Scenario, truth: &Truth, live_targets: &[Target]) -> anyhow::Result<FusionRuns> {
+    let wide = truth.replay(scenario, tracker_config(FusionArg::UncorrectedWideGate, 0.99, WIDE_GATE_M))?;
+    let tight = truth.replay(scenario, tracker_config(FusionArg::UncorrectedTightGate, 0.99, WIDE_GATE_M))?;
+    Ok(FusionRuns {
+        block: FusionBlock {
+            uncorrected_wide_gate: truth.metrics(&wide)?.into(),
+            uncorrected_tight_gate: truth.metrics(&tight)?.into(),
+            corrected_tight_gate: truth.metrics(live_targets)?.into(),
+            wide_gate_m: WIDE_GATE_M,
+            aircraft_observed: truth.intervals.len(),
+        },
+        uncorrected_wide_gate: wide,
+        uncorrected_tight_gate: tight,
+    })
+}

@@ -4,7 +4,7 @@
 //! Ctrl-C), always reaps them, leaves no shared memory behind, and prints the
 //! report.
 
-use crate::report::{self, Report};
+use crate::report;
 use anyhow::{bail, Context};
 use boresight_calibrator::CalibratorReport;
 use boresight_publisher::PublisherStats;
@@ -175,30 +175,43 @@ fn exit_text(s: ExitStatus) -> String {
     }
 }
 
-/// Runs the demo; the exit code is non-zero when a child failed.
-pub fn demo(
-    scenario: &Scenario,
-    scenario_path: Option<&Path>,
-    json: bool,
-    timeout: Duration,
+/// What to start: the role arguments (the launcher adds `--prefix` and `--json`).
+pub struct Plan {
+    /// Arguments that name the radars to every role: `--scenario FILE` or `--config FILE`.
+    pub radar_args: Vec<String>,
+    pub integrator_args: Vec<String>,
+    /// (name, arguments) per publisher.
+    pub publishers: Vec<(String, Vec<String>)>,
+    /// Stop the publishers (SIGTERM: they end their streams cleanly) after this long.
+    pub stop_publishers_after: Option<Duration>,
+}
+
+/// What the processes reported.
+pub struct FleetResult {
+    /// Each publisher's last JSON line, parsed.
+    pub publishers: Vec<serde_json::Value>,
+    pub calibrator: CalibratorReport,
+    pub integrator: IntegratorReport,
+    pub targets: Vec<Target>,
+    pub latency: report::LatencyReport,
+    pub wall_s: f64,
+}
+
+/// Runs a plan; the exit code is non-zero when a child failed.
+pub fn launch(
+    plan: &Plan,
     prefix: Option<String>,
+    timeout: Duration,
+    finish: impl FnOnce(FleetResult) -> anyhow::Result<ExitCode>,
 ) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     let prefix = prefix.unwrap_or_else(unique_prefix);
     boresight_wire::services::config_with_prefix(&prefix)?;
-    let result = run_fleet(scenario, scenario_path, &prefix, timeout, started);
+    let result = run_fleet(plan, &prefix, timeout, started);
     // Everything of ours is reaped by now: whatever iceoryx2 left is stale.
     remove_shared_memory(&prefix);
-    let outcome = result?;
-    match outcome {
-        Outcome::Finished(report) => {
-            if json {
-                println!("{}", serde_json::to_string(&report)?);
-            } else {
-                print!("{}", report::render_text(&report));
-            }
-            Ok(if report.plots.lost == 0 { ExitCode::SUCCESS } else { ExitCode::from(3) })
-        }
+    match result? {
+        Outcome::Finished(r) => finish(*r),
         Outcome::ChildFailed(msg) => {
             eprintln!("launcher: {msg}; stopped the others");
             Ok(ExitCode::from(1))
@@ -210,19 +223,63 @@ pub fn demo(
     }
 }
 
+/// `boresight demo`: the simulated scenario through the whole pipeline, evaluated against the truth.
+pub fn demo(
+    scenario: &Scenario,
+    scenario_path: Option<&Path>,
+    json: bool,
+    timeout: Duration,
+    prefix: Option<String>,
+) -> anyhow::Result<ExitCode> {
+    let mut radar_args = Vec::new();
+    if let Some(p) = scenario_path {
+        radar_args.push("--scenario".into());
+        radar_args.push(p.display().to_string());
+    }
+    // Live mode is for paced radars. With speed = 0 every publisher runs as fast as it can,
+    // minutes of measurement time apart from the others, so the integrator orders the plots
+    // behind the watermarks (deterministic), as a replay must.
+    let mode = if scenario.speed > 0.0 { "live" } else { "deterministic" };
+    let consumers = 2;
+    let plan = Plan {
+        integrator_args: vec!["--mode".into(), mode.into()],
+        publishers: scenario
+            .radar_ids()
+            .into_iter()
+            .map(|id| {
+                let args = vec!["--radar".into(), id.to_string(), "--wait-subscribers".into(), consumers.to_string()];
+                (format!("publisher {id}"), args)
+            })
+            .collect(),
+        radar_args,
+        stop_publishers_after: None,
+    };
+    launch(&plan, prefix, timeout, |r| {
+        let publishers: Vec<PublisherStats> = r
+            .publishers
+            .iter()
+            .map(|v| serde_json::from_value(v.clone()))
+            .collect::<Result<_, _>>()
+            .context("a publisher's result")?;
+        let truth = crate::evaluation::Truth::simulate(scenario);
+        let fusion = crate::evaluation::fusion_block(scenario, &truth, &r.targets)?;
+        let report = report::build(scenario, &publishers, &r.calibrator, &r.integrator, fusion, r.latency, r.wall_s);
+        if json {
+            println!("{}", serde_json::to_string(&report)?);
+        } else {
+            print!("{}", report::render_text(&report));
+        }
+        Ok(if report.plots.lost == 0 { ExitCode::SUCCESS } else { ExitCode::from(3) })
+    })
+}
+
 enum Outcome {
-    Finished(Box<Report>),
+    Finished(Box<FleetResult>),
     ChildFailed(String),
     Interrupted,
 }
 
-fn run_fleet(
-    scenario: &Scenario,
-    scenario_path: Option<&Path>,
-    prefix: &str,
-    timeout: Duration,
-    started: Instant,
-) -> anyhow::Result<Outcome> {
+fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> anyhow::Result<Outcome> {
     let services = Services::open(prefix, "launcher")?;
     // The launcher subscribes to the fused targets (for the evaluator and the end-to-end
     // latency) before the integrator starts, so it sees every update.
@@ -235,10 +292,7 @@ fn run_fleet(
     let _guard = waitset.attach_notification(&target_listener).map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
     let mut collector = TargetCollector::new();
     let mut common = vec!["--prefix".to_string(), prefix.to_string(), "--json".to_string()];
-    if let Some(p) = scenario_path {
-        common.push("--scenario".into());
-        common.push(p.display().to_string());
-    }
+    common.extend(plan.radar_args.iter().cloned());
     let args = |role: &str, extra: &[String]| -> Vec<String> {
         let mut v = vec![role.to_string()];
         v.extend(common.iter().cloned());
@@ -252,16 +306,11 @@ fn run_fleet(
     let _state_dir_guard = RemoveOnDrop(state_dir.clone());
     let state = state_dir.join("calibrator-state.json").display().to_string();
     fleet.children.push(Managed::spawn("calibrator", &args("calibrator", &["--state".into(), state]))?);
-    // Live mode is for paced radars. With speed = 0 every publisher runs as fast as it can,
-    // minutes of measurement time apart from the others, so the integrator orders the plots
-    // behind the watermarks (deterministic), as a replay must.
-    let mode = if scenario.speed > 0.0 { "live" } else { "deterministic" };
-    fleet.children.push(Managed::spawn("integrator", &args("integrator", &["--mode".into(), mode.into()]))?);
-    let consumers = 2;
-    for id in scenario.radar_ids() {
-        let extra = vec!["--radar".into(), id.to_string(), "--wait-subscribers".into(), consumers.to_string()];
-        fleet.children.push(Managed::spawn(&format!("publisher {id}"), &args("publisher", &extra))?);
+    fleet.children.push(Managed::spawn("integrator", &args("integrator", &plan.integrator_args))?);
+    for (name, extra) in &plan.publishers {
+        fleet.children.push(Managed::spawn(name, &args("publisher", extra))?);
     }
+    let mut publishers_stopped = false;
 
     loop {
         let woke = waitset.wait_and_process_once_with_timeout(
@@ -276,6 +325,12 @@ fn run_fleet(
             return Ok(Outcome::Interrupted);
         }
         collector.drain(&target_subscriber);
+        if !publishers_stopped && plan.stop_publishers_after.is_some_and(|d| started.elapsed() >= d) {
+            publishers_stopped = true;
+            for c in fleet.children.iter_mut().filter(|c| c.name.starts_with("publisher")) {
+                c.terminate();
+            }
+        }
         let mut all_done = true;
         for c in &mut fleet.children {
             match c.poll() {
@@ -305,7 +360,7 @@ fn run_fleet(
         let out = c.reap();
         let line = Managed::last_json_line(&out).with_context(|| format!("{} printed no result", c.name))?;
         if c.name.starts_with("publisher") {
-            publishers.push(serde_json::from_str::<PublisherStats>(line).with_context(|| format!("{}'s result", c.name))?);
+            publishers.push(serde_json::from_str::<serde_json::Value>(line).with_context(|| format!("{}'s result", c.name))?);
         } else if c.name == "calibrator" {
             calibrator = Some(serde_json::from_str::<CalibratorReport>(line).context("calibrator's result")?);
         } else {
@@ -315,18 +370,15 @@ fn run_fleet(
     let (Some(calibrator), Some(integrator)) = (calibrator, integrator) else {
         bail!("a consumer's result is missing");
     };
-    let wall_s = started.elapsed().as_secs_f64();
-    let truth = crate::evaluation::Truth::simulate(scenario);
-    let fusion = crate::evaluation::fusion_block(scenario, &truth, &collector.targets)?;
-    Ok(Outcome::Finished(Box::new(report::build(
-        scenario,
-        &publishers,
-        &calibrator,
-        &integrator,
-        fusion,
-        collector.latency(),
-        wall_s,
-    ))))
+    let latency = collector.latency();
+    Ok(Outcome::Finished(Box::new(FleetResult {
+        publishers,
+        calibrator,
+        integrator,
+        targets: collector.targets,
+        latency,
+        wall_s: started.elapsed().as_secs_f64(),
+    })))
 }
 
 /// Takes in the integrator's target updates: keeps them for the evaluator, and the time from
@@ -380,4 +432,54 @@ impl TargetCollector {
             samples: h.len(),
         }
     }
+}
+
+/// `boresight run --config FILE`: the pipeline on real radar sources. Recorded sources are
+/// replayed as fast as the pipeline takes them and the run ends when they are exhausted;
+/// live sources run for `duration` (or until Ctrl-C).
+pub fn run_deployment(
+    deployment: &boresight_scenario::deployment::Deployment,
+    config_path: &Path,
+    json: bool,
+    duration: Option<f64>,
+    timeout: Duration,
+    prefix: Option<String>,
+) -> anyhow::Result<ExitCode> {
+    let recorded = deployment
+        .radars
+        .iter()
+        .all(|r| boresight_publisher::source::SourceSpec::parse(&r.source).map(|s| s.is_recorded()).unwrap_or(false));
+    if !recorded && duration.is_none() {
+        eprintln!("launcher: live sources run until Ctrl-C (or give --duration S)");
+    }
+    // Recordings are replays: ordered behind the watermarks. Live feeds: on arrival.
+    let mode = if recorded { "deterministic" } else { "live" };
+    let consumers = 2;
+    let plan = Plan {
+        radar_args: vec!["--config".into(), config_path.display().to_string()],
+        integrator_args: vec!["--mode".into(), mode.into()],
+        publishers: deployment
+            .radars
+            .iter()
+            .map(|r| {
+                let mut args = vec!["--radar".into(), r.site.id.to_string(), "--wait-subscribers".into(), consumers.to_string()];
+                if let Some(d) = duration {
+                    args.push("--duration-s".into());
+                    args.push(d.to_string());
+                }
+                (format!("publisher {}", r.site.id), args)
+            })
+            .collect(),
+        // Belt and braces for live sources: the publishers stop themselves after `duration`.
+        stop_publishers_after: duration.map(|d| Duration::from_secs_f64(d.max(0.0) + 5.0)),
+    };
+    launch(&plan, prefix, timeout, |r| {
+        let report = report::build_run(deployment, &r);
+        if json {
+            println!("{}", serde_json::to_string(&report)?);
+        } else {
+            print!("{}", report::render_run_text(&report));
+        }
+        Ok(if report.plots.lost == 0 { ExitCode::SUCCESS } else { ExitCode::from(3) })
+    })
 }

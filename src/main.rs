@@ -2,6 +2,7 @@
 //! (`publisher`, `calibrator`, `integrator`) and the launcher (`demo`).
 //! `main` only parses arguments and hands over to the role's `run`.
 
+mod bench_cli;
 mod cli;
 mod launcher;
 mod report;

@@ -36,7 +36,7 @@ pub struct RadarReport {
     pub injected_azimuth_bias_deg: f64,
     /// The configured estimator's estimate (bias = measured − true) and its σ.
     pub estimated_azimuth_bias_deg: f64,
-    pub estimated_sigma_deg: f64,
+    pub estimated_sigma_deg: Option<f64>,
     /// Cramér–Rao bound σ for the samples used; null when unobservable.
     pub crlb_sigma_deg: Option<f64>,
     /// (estimated − injected) / σ_CRLB.
@@ -46,7 +46,7 @@ pub struct RadarReport {
     pub state: String,
     pub estimator: String,
     pub weighted_bias_deg: f64,
-    pub weighted_sigma_deg: f64,
+    pub weighted_sigma_deg: Option<f64>,
     pub running_mean_bias_deg: f64,
     pub running_mean_sigma_deg: Option<f64>,
     pub plots_published: u64,
@@ -123,11 +123,11 @@ pub fn build(
                 let missing = EstimateReport {
                     id: r.site.id,
                     estimated_azimuth_bias_deg: f64::NAN,
-                    estimated_sigma_deg: f64::NAN,
+                    estimated_sigma_deg: None,
                     crlb_sigma_deg: None,
                     estimator: String::new(),
                     weighted_bias_deg: f64::NAN,
-                    weighted_sigma_deg: f64::NAN,
+                    weighted_sigma_deg: None,
                     running_mean_bias_deg: f64::NAN,
                     running_mean_sigma_deg: None,
                     samples: 0,
@@ -189,12 +189,12 @@ pub fn render_text(r: &Report) -> String {
     for radar in &r.radars {
         let _ = writeln!(
             s,
-            "{:>5} {:>5} {:>+8.3}° {:>+9.4}° {:>7.4}° {:>7} {:>8} {:>8} {:>12} {:>+10.4}°",
+            "{:>5} {:>5} {:>+8.3}° {:>+9.4}° {:>8} {:>7} {:>8} {:>8} {:>12} {:>+10.4}°",
             radar.id,
             radar.name,
             radar.injected_azimuth_bias_deg,
             radar.estimated_azimuth_bias_deg,
-            radar.estimated_sigma_deg,
+            radar.estimated_sigma_deg.map_or("n/a".into(), |c| format!("{c:.4}°")),
             radar.crlb_sigma_deg.map_or("n/a".into(), |c| format!("{c:.4}°")),
             radar.error_in_crlb_sigmas.map_or("n/a".into(), |e| format!("{e:+.2}")),
             radar.samples,
@@ -232,4 +232,164 @@ pub fn render_text(r: &Report) -> String {
         if r.scenario.speed == 0.0 { "; speed 0: includes queueing" } else { "" }
     );
     s
+}
+
+/// The report of `boresight run` (real sources): the demo's, without truth.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport {
+    pub deployment: DeploymentSummary,
+    pub wall_s: f64,
+    pub plots: PlotCounts,
+    pub radars: Vec<RunRadarReport>,
+    pub targets: TargetSummary,
+    pub latency_us: LatencyReport,
+    pub processes: RunProcesses,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct DeploymentSummary {
+    pub radars: usize,
+    pub origin_lat_deg: f64,
+    pub origin_lon_deg: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RunRadarReport {
+    pub id: u16,
+    pub name: String,
+    pub sac: u8,
+    pub sic: u8,
+    pub source: String,
+    #[serde(flatten)]
+    pub estimate: EstimateReport,
+    pub plots_published: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct TargetSummary {
+    pub updates: usize,
+    pub tracks: usize,
+    pub confirmed_tracks: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RunProcesses {
+    pub publishers: Vec<serde_json::Value>,
+    pub calibrator: CalibratorReport,
+    pub integrator: IntegratorReport,
+}
+
+pub fn build_run(d: &boresight_scenario::deployment::Deployment, r: &crate::launcher::FleetResult) -> RunReport {
+    let published_of = |id: u16| {
+        r.publishers
+            .iter()
+            .filter(|p| p["radar_id"].as_u64() == Some(u64::from(id)))
+            .filter_map(|p| p["plots_published"].as_u64())
+            .sum::<u64>()
+    };
+    let published: u64 = d.radars.iter().map(|x| published_of(x.site.id)).sum();
+    let received = r.calibrator.plots_received.min(r.integrator.plots_received);
+    let tracks: std::collections::BTreeSet<u64> = r.targets.iter().map(|t| t.track_id).collect();
+    let confirmed: std::collections::BTreeSet<u64> = r
+        .targets
+        .iter()
+        .filter(|t| t.status() == Some(boresight_wire::TargetStatus::Confirmed))
+        .map(|t| t.track_id)
+        .collect();
+    RunReport {
+        deployment: DeploymentSummary { radars: d.radars.len(), origin_lat_deg: d.origin.lat_deg, origin_lon_deg: d.origin.lon_deg },
+        wall_s: r.wall_s,
+        plots: PlotCounts {
+            published,
+            received,
+            lost: published.saturating_sub(received),
+            rejected: r.calibrator.plots_rejected.max(r.integrator.plots_rejected),
+            calibrator_received: r.calibrator.plots_received,
+            integrator_received: r.integrator.plots_received,
+        },
+        radars: d
+            .radars
+            .iter()
+            .filter_map(|x| {
+                let e = r.calibrator.radars.iter().find(|e| e.id == x.site.id)?.clone();
+                Some(RunRadarReport {
+                    id: x.site.id,
+                    name: x.site.name.clone(),
+                    sac: x.sac,
+                    sic: x.sic,
+                    source: x.source.clone(),
+                    estimate: e,
+                    plots_published: published_of(x.site.id),
+                })
+            })
+            .collect(),
+        targets: TargetSummary { updates: r.targets.len(), tracks: tracks.len(), confirmed_tracks: confirmed.len() },
+        latency_us: r.latency.clone(),
+        processes: RunProcesses {
+            publishers: r.publishers.clone(),
+            calibrator: r.calibrator.clone(),
+            integrator: r.integrator.clone(),
+        },
+    }
+}
+
+pub fn render_run_text(r: &RunReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "boresight run: {} radars, {:.2} s wall", r.deployment.radars, r.wall_s);
+    let _ = writeln!(
+        s,
+        "plots: {} published, {} received, {} lost, {} rejected",
+        r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
+    );
+    let _ = writeln!(s, "{:>5} {:>8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>12}  source", "radar", "name", "SAC/SIC", "estimated", "sigma", "CRLB", "samples", "state");
+    for x in &r.radars {
+        let e = &x.estimate;
+        let _ = writeln!(
+            s,
+            "{:>5} {:>8} {:>4}/{:<4} {:>+9.4}° {:>8} {:>8} {:>8} {:>12}  {}",
+            x.id,
+            x.name,
+            x.sac,
+            x.sic,
+            e.estimated_azimuth_bias_deg,
+            e.estimated_sigma_deg.map_or("n/a".into(), |c| format!("{c:.4}°")),
+            e.crlb_sigma_deg.map_or("n/a".into(), |c| format!("{c:.4}°")),
+            e.samples,
+            e.state,
+            x.source
+        );
+    }
+    let _ = writeln!(s, "targets: {} updates, {} tracks, {} confirmed", r.targets.updates, r.targets.tracks, r.targets.confirmed_tracks);
+    s
+}
+
+/// Writes the report for a person (`--report DIR`): `DIR/index.html`, self-contained, with the
+/// figures of issue 7, and `DIR/report.json` (this report, and the figures' series under
+/// `figures`). `runs` holds the baselines' targets, `live_targets` the live run's.
+pub fn write_html(
+    dir: &std::path::Path,
+    report: &Report,
+    scenario: &Scenario,
+    truth: &crate::evaluation::Truth,
+    runs: &crate::evaluation::FusionRuns,
+    live_targets: &[boresight_wire::Target],
+) -> anyhow::Result<()> {
+    use boresight_report::{FusionRun, ReportData, TruthView};
+    let json = serde_json::to_value(report)?;
+    let position = |id: u64, t_utc_ns: i64| truth.position(id, t_utc_ns);
+    let fusion = [
+        FusionRun { key: "uncorrected_wide_gate", title: "uncorrected + wide gate", targets: &runs.uncorrected_wide_gate },
+        FusionRun { key: "uncorrected_tight_gate", title: "uncorrected + tight gate", targets: &runs.uncorrected_tight_gate },
+        FusionRun { key: "corrected_tight_gate", title: "corrected + tight gate", targets: live_targets },
+    ];
+    let data = ReportData {
+        report: &json,
+        scenario,
+        calibrator: &report.processes.calibrator,
+        plots: &truth.plots,
+        fusion: &fusion,
+        truth: Some(TruthView { position: &position, intervals: &truth.intervals, scan_window_ns: truth.scan_window_ns }),
+    };
+    boresight_report::write_report(dir, &data).map_err(|e| anyhow::anyhow!("writing the report to {}: {e}", dir.display()))
 }

@@ -63,11 +63,9 @@ fn killed_calibrator_resumes_from_its_persisted_state() {
     std::thread::sleep(Duration::from_millis(500));
     let restarted = spawn(&["calibrator", "--prefix", &pfx, "--scenario", s, "--state", st, "--json", "--publish-period-s", "5"]);
     procs.0[0] = restarted;
-    // Everything ends on its own once the publishers are through.
-    for c in procs.0.iter_mut() {
-        wait_with_deadline(c, Duration::from_secs(90));
-    }
-    let outputs: Vec<_> = std::mem::take(&mut procs.0).into_iter().map(|c| c.wait_with_output().unwrap()).collect();
+    // Everything ends on its own once the publishers are through (outputs read meanwhile).
+    let collecting: Vec<Collecting> = std::mem::take(&mut procs.0).into_iter().map(Collecting::new).collect();
+    let outputs: Vec<_> = collecting.into_iter().map(|c| c.finish(Duration::from_secs(90))).collect();
     sweep(&pfx);
     for o in &outputs {
         assert!(o.status.success(), "a process failed: {:?}", o.status);

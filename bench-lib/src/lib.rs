@@ -3,5 +3,12 @@
 //!
 //! - [`accuracy`]: the calibrator's Monte-Carlo accuracy benchmark (issue 3,
 //!   item 5), in-process: simulator → merged plots → calibration engine.
+//! - [`latency`]: end-to-end latency against raw iceoryx2 and UDP (issue 5, item 1).
+//! - [`throughput`]: the pipeline's zero-loss throughput and the integrator's cost per
+//!   plot (issue 5, item 2).
+//! - [`peer`]: what those two share: the peer processes, placement on cores, cleanup.
 
 pub mod accuracy;
+pub mod latency;
+pub mod peer;
+pub mod throughput;

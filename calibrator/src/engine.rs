@@ -252,6 +252,10 @@ pub struct Calibrator {
     samples_rejected: Vec<u64>,
     last_sample_ns: Option<i64>,
     stats: CalibratorStats,
+    /// What every sample was and became, bounded (not persisted: a resumed engine starts a new log).
+    sample_log: SampleLog,
+    /// Where the sample being processed lies, once known (handed from `process_sample` to the log).
+    log_point: Option<LogPoint>,
 }
 
 impl Calibrator {
@@ -297,6 +301,8 @@ impl Calibrator {
             samples_rejected: vec![0; n],
             last_sample_ns: None,
             stats: CalibratorStats { plots_lost: vec![0; n], ..Default::default() },
+            sample_log: SampleLog::default(),
+            log_point: None,
             config,
             sites,
             origin,
@@ -419,6 +425,16 @@ impl Calibrator {
         s
     }
 
+    /// The bounded log of samples used and rejected (see [`SampleLog`]).
+    pub fn sample_log(&self) -> &SampleLog {
+        &self.sample_log
+    }
+
+    /// Starts a new sample log keeping at most `used` used and `rejected` rejected samples.
+    pub fn set_sample_log_capacity(&mut self, used: usize, rejected: usize) {
+        self.sample_log = SampleLog::with_capacity(used, rejected);
+    }
+
     /// The whole state as JSON (for persistence).
     pub fn to_state_json(&self) -> Result<String, StateError> {
         Ok(serde_json::to_string(self)?)
@@ -448,7 +464,10 @@ impl Calibrator {
     fn process_samples(&mut self, samples: &[Sample]) -> ProcessOutcome {
         let mut out = ProcessOutcome::default();
         for s in samples {
-            out.add(match self.process_sample(s) {
+            self.log_point = None;
+            let result = self.process_sample(s);
+            self.log_sample(s, result.err());
+            out.add(match result {
                 Ok(()) => ProcessOutcome { samples_used: 1, samples_rejected: 0 },
                 Err(r) => {
                     self.stats.sample_rejections[r.index()] += 1;
@@ -472,6 +491,8 @@ impl Calibrator {
         let predicted = self.sync.predict_reference(s.key, s.t_ns, max_age_ns);
         let rp = reference_point(&s.members, s.altitude_m, &self.geometry, &self.plane, predicted, &cfg.intersection)?;
         self.stats.rules[rp.rule.index()] += 1;
+        let q_xy = self.plane.project(&rp.q.to_geodetic());
+        self.log_point = Some(LogPoint { xy: q_xy, at_q: true, crossing_angle_rad: Some(rp.crossing_angle_rad) });
         if rp.crossing_angle_rad < cfg.min_crossing_angle_deg.to_radians() {
             return Err(SampleRejection::LowCrossingAngle);
         }
@@ -536,6 +557,180 @@ impl Calibrator {
         }
         self.stats.samples_used += 1;
         Ok(())
+    }
+}
+
+impl Calibrator {
+    /// Appends one sample to the log: at Q when it was computed, otherwise at the reference
+    /// plot's measured position at the sample's altitude (M1–M5 failed before Q existed).
+    fn log_sample(&mut self, s: &Sample, rejection: Option<SampleRejection>) {
+        let point = self.log_point.take().or_else(|| {
+            let m = s.members.first()?;
+            let g = self.geometry.get(m.radar_index)?;
+            let p = g
+                .position_at_altitude(m.slant_range_m, m.azimuth(), s.altitude_m)
+                .or_else(|_| g.position_at_altitude(m.slant_range_m, m.azimuth(), g.geodetic.alt_m))
+                .ok()?;
+            Some(LogPoint { xy: self.plane.project(&p.to_geodetic()), at_q: false, crossing_angle_rad: None })
+        });
+        let index = self.stats.samples_formed.saturating_sub(1);
+        let Some(point) = point.filter(|p| p.xy.x_m.is_finite() && p.xy.y_m.is_finite()) else {
+            self.sample_log.unplaced += 1;
+            return;
+        };
+        let round = |v: f64, step: f64| (v / step).round() * step;
+        let entry = SampleLogEntry {
+            index,
+            t_utc_ns: s.t_ns,
+            x_m: round(point.xy.x_m, 0.1),
+            y_m: round(point.xy.y_m, 0.1),
+            at_q: point.at_q,
+            crossing_angle_deg: point.crossing_angle_rad.filter(|a| a.is_finite()).map(|a| round(a.to_degrees(), 0.01)),
+            radars: s.members.iter().filter_map(|m| self.sites.get(m.radar_index).map(|site| site.id)).collect(),
+            outcome: SampleOutcome::from(rejection),
+        };
+        if rejection.is_some() {
+            self.sample_log.rejected.push(entry);
+        } else {
+            self.sample_log.used.push(entry);
+        }
+    }
+}
+
+/// Where a sample lies in the system plane, for the log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LogPoint {
+    xy: boresight_geo::PlaneXy,
+    at_q: bool,
+    crossing_angle_rad: Option<f64>,
+}
+
+/// A bounded, deterministic log: at most `capacity` entries spread evenly over everything
+/// offered. It keeps every `stride`-th offered entry; when it is full it drops every other
+/// kept entry and doubles the stride, so `entries[j]` is always the `j·stride`-th entry
+/// offered, whatever the length of the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DecimatedLog<T> {
+    pub capacity: usize,
+    /// Every `stride`-th offered entry is kept.
+    pub stride: u64,
+    /// Entries offered so far.
+    pub offered: u64,
+    pub entries: Vec<T>,
+}
+
+impl<T> DecimatedLog<T> {
+    /// An empty log of at most `capacity` (at least 2) entries.
+    pub fn new(capacity: usize) -> Self {
+        Self { capacity: capacity.max(2), stride: 1, offered: 0, entries: Vec::new() }
+    }
+
+    pub fn push(&mut self, entry: T) {
+        let k = self.offered;
+        self.offered += 1;
+        if k % self.stride != 0 {
+            return;
+        }
+        if self.entries.len() >= self.capacity {
+            let mut position = 0usize;
+            self.entries.retain(|_| {
+                position += 1;
+                position % 2 == 1
+            });
+            self.stride = self.stride.saturating_mul(2);
+            if k % self.stride != 0 {
+                return;
+            }
+        }
+        self.entries.push(entry);
+    }
+}
+
+/// What became of a sample (the used samples, and [`SampleRejection`] by its name).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SampleOutcome {
+    Used,
+    Unreachable,
+    NoIntersection,
+    Degenerate,
+    LowCrossingAngle,
+    ImplausibleCorrection,
+    ResidualGate,
+}
+
+impl SampleOutcome {
+    /// `used`, or the rejection's [`SampleRejection::name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Used => "used",
+            Self::Unreachable => SampleRejection::Unreachable.name(),
+            Self::NoIntersection => SampleRejection::NoIntersection.name(),
+            Self::Degenerate => SampleRejection::Degenerate.name(),
+            Self::LowCrossingAngle => SampleRejection::LowCrossingAngle.name(),
+            Self::ImplausibleCorrection => SampleRejection::ImplausibleCorrection.name(),
+            Self::ResidualGate => SampleRejection::ResidualGate.name(),
+        }
+    }
+}
+
+impl From<Option<SampleRejection>> for SampleOutcome {
+    fn from(r: Option<SampleRejection>) -> Self {
+        match r {
+            None => Self::Used,
+            Some(SampleRejection::Unreachable) => Self::Unreachable,
+            Some(SampleRejection::NoIntersection) => Self::NoIntersection,
+            Some(SampleRejection::Degenerate) => Self::Degenerate,
+            Some(SampleRejection::LowCrossingAngle) => Self::LowCrossingAngle,
+            Some(SampleRejection::ImplausibleCorrection) => Self::ImplausibleCorrection,
+            Some(SampleRejection::ResidualGate) => Self::ResidualGate,
+        }
+    }
+}
+
+/// One synchronized sample in the log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleLogEntry {
+    /// The sample's number in formation order, from 0 (shows the decimation).
+    pub index: u64,
+    /// The sample's time (its reference plot's measurement time), UTC ns.
+    pub t_utc_ns: i64,
+    /// Where it lies in the system plane, metres (0.1 m): the reference point Q when it was
+    /// computed (`at_q`), otherwise the reference plot's measured position.
+    pub x_m: f64,
+    pub y_m: f64,
+    pub at_q: bool,
+    /// Largest crossing angle of the range circles at Q, degrees (with Q only).
+    pub crossing_angle_deg: Option<f64>,
+    /// The radars of the sample, the reference radar first.
+    pub radars: Vec<RadarId>,
+    pub outcome: SampleOutcome,
+}
+
+/// Default bound of the used samples' log.
+pub const SAMPLE_LOG_USED: usize = 15_000;
+/// Default bound of the rejected samples' log (kept apart so that the rarer rejections are not
+/// thinned out by the used samples).
+pub const SAMPLE_LOG_REJECTED: usize = 5_000;
+
+/// Samples used and rejected, each a [`DecimatedLog`], in formation order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleLog {
+    pub used: DecimatedLog<SampleLogEntry>,
+    pub rejected: DecimatedLog<SampleLogEntry>,
+    /// Samples that could not be placed in the plane at all (not in the log).
+    pub unplaced: u64,
+}
+
+impl SampleLog {
+    pub fn with_capacity(used: usize, rejected: usize) -> Self {
+        Self { used: DecimatedLog::new(used), rejected: DecimatedLog::new(rejected), unplaced: 0 }
+    }
+}
+
+impl Default for SampleLog {
+    fn default() -> Self {
+        Self::with_capacity(SAMPLE_LOG_USED, SAMPLE_LOG_REJECTED)
     }
 }
 
@@ -702,6 +897,19 @@ impl TryFrom<CalibratorState> for Calibrator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn decimated_log_keeps_evenly_spaced_entries_within_its_bound() {
+        let mut log = DecimatedLog::new(8);
+        for k in 0..100u64 {
+            log.push(k);
+            assert!(log.entries.len() <= 8);
+            // entries[j] is the j·stride-th offered entry.
+            assert!(log.entries.iter().enumerate().all(|(j, &e)| e == j as u64 * log.stride));
+        }
+        assert_eq!((log.offered, log.stride), (100, 16));
+        assert_eq!(log.entries, vec![0, 16, 32, 48, 64, 80, 96]);
+    }
 
     #[test]
     fn chi2_quantiles_match_tables() {

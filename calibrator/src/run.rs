@@ -7,6 +7,7 @@
 //! engine's whole state persisted atomically (temporary file + rename) at
 //! every publication, and resumed from on restart.
 
+use crate::engine::{DecimatedLog, SampleLog};
 use crate::{Calibrator, CalibratorConfig, EstimatorKind, StateError};
 use boresight_wire::consumer::{Delivery, IntakeEnd, IntakeStats, PlotIntake, PlotSink};
 use boresight_wire::services::{CorrectionPublisher, Notifier, ServiceError, Services, CORRECTIONS_SERVICE};
@@ -72,11 +73,12 @@ pub struct EstimateReport {
     pub id: u16,
     /// The configured estimator's bias estimate and σ.
     pub estimated_azimuth_bias_deg: f64,
-    pub estimated_sigma_deg: f64,
+    /// None: unknown (unobservable).
+    pub estimated_sigma_deg: Option<f64>,
     pub crlb_sigma_deg: Option<f64>,
     pub estimator: String,
     pub weighted_bias_deg: f64,
-    pub weighted_sigma_deg: f64,
+    pub weighted_sigma_deg: Option<f64>,
     pub running_mean_bias_deg: f64,
     pub running_mean_sigma_deg: Option<f64>,
     pub samples: u64,
@@ -109,6 +111,70 @@ pub struct CalibratorReport {
     /// Plots delivered older than a plot delivered before them (0 behind the watermarks).
     pub out_of_order: u64,
     pub wall_s: f64,
+    /// At every publication of this process (not before a resume): the measurement time and,
+    /// per radar, both estimators and the bound; at most [`ESTIMATE_HISTORY_CAPACITY`]
+    /// publications, evenly thinned beyond that.
+    #[serde(default)]
+    pub estimate_history: Vec<EstimateHistoryEntry>,
+    /// The engine's bounded log of the samples used and rejected ([`SampleLog`]).
+    #[serde(default)]
+    pub sample_log: SampleLog,
+}
+
+/// Publications kept in [`CalibratorReport::estimate_history`].
+pub const ESTIMATE_HISTORY_CAPACITY: usize = 10_000;
+
+/// One radar at one publication (degrees; bias = −correction). `None` where the value is not
+/// known (no samples, unobservable, an infinite σ).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstimatePoint {
+    pub id: u16,
+    pub running_mean_bias_deg: Option<f64>,
+    pub running_mean_sigma_deg: Option<f64>,
+    pub weighted_bias_deg: Option<f64>,
+    pub weighted_sigma_deg: Option<f64>,
+    pub crlb_sigma_deg: Option<f64>,
+    /// Samples the published estimator used for this radar.
+    pub samples: u64,
+    pub state: String,
+}
+
+/// The estimates at one publication.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstimateHistoryEntry {
+    /// The engine's clock (newest measurement time), UTC ns.
+    pub t_utc_ns: i64,
+    pub epoch: u64,
+    pub radars: Vec<EstimatePoint>,
+}
+
+impl EstimateHistoryEntry {
+    /// The engine's current estimates, as published at `epoch`.
+    pub fn of(engine: &Calibrator, epoch: u64) -> Self {
+        let finite = |v: f64| v.is_finite().then_some(v);
+        let bias = |e: &crate::BiasEstimate| {
+            (e.observable && e.samples > 0).then(|| -e.correction_rad.to_degrees()).and_then(finite)
+        };
+        let sigma = |e: &crate::BiasEstimate| finite(e.sigma_rad.to_degrees());
+        Self {
+            t_utc_ns: engine.now_utc_ns(),
+            epoch,
+            radars: engine
+                .estimates()
+                .iter()
+                .map(|e| EstimatePoint {
+                    id: e.radar_id,
+                    running_mean_bias_deg: bias(&e.running_mean),
+                    running_mean_sigma_deg: sigma(&e.running_mean),
+                    weighted_bias_deg: bias(&e.weighted),
+                    weighted_sigma_deg: sigma(&e.weighted),
+                    crlb_sigma_deg: e.crlb_sigma_rad.map(f64::to_degrees).and_then(finite),
+                    samples: e.samples_used,
+                    state: e.state.name().into(),
+                })
+                .collect(),
+        }
+    }
 }
 
 struct Shell {
@@ -127,6 +193,7 @@ struct Shell {
     digest: u64,
     newest_delivered_utc_ns: i64,
     out_of_order: u64,
+    history: DecimatedLog<EstimateHistoryEntry>,
 }
 
 impl Shell {
@@ -164,6 +231,7 @@ impl Shell {
         sample.send().map_err(|e| CalibratorRoleError::Publish(format!("{e:?}")))?;
         self.notifier.notify().map_err(|e| CalibratorRoleError::Publish(format!("notify: {e:?}")))?;
         self.epochs_published += 1;
+        self.history.push(EstimateHistoryEntry::of(&self.engine, self.epoch));
         self.last_published_utc_ns = Some(self.engine.now_utc_ns());
         self.last_table = table;
         if let Some(path) = &self.state_path {
@@ -267,6 +335,7 @@ pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRol
         digest: 0xcbf2_9ce4_8422_2325,
         newest_delivered_utc_ns: i64::MIN,
         out_of_order: 0,
+        history: DecimatedLog::new(ESTIMATE_HISTORY_CAPACITY),
     };
     let end = intake.run(&mut shell)?;
     if let Some(e) = shell.failure.take() {
@@ -293,14 +362,14 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, resumed: bool, wa
             EstimateReport {
                 id: e.radar_id,
                 estimated_azimuth_bias_deg: -deg(sel.correction_rad),
-                estimated_sigma_deg: deg(sel.sigma_rad),
+                estimated_sigma_deg: sel.sigma_rad.is_finite().then(|| deg(sel.sigma_rad)),
                 crlb_sigma_deg: e.crlb_sigma_rad.map(deg),
                 estimator: match e.selected {
                     EstimatorKind::RunningMean => "running-mean".into(),
                     EstimatorKind::Weighted => "weighted".into(),
                 },
                 weighted_bias_deg: -deg(e.weighted.correction_rad),
-                weighted_sigma_deg: deg(e.weighted.sigma_rad),
+                weighted_sigma_deg: e.weighted.sigma_rad.is_finite().then(|| deg(e.weighted.sigma_rad)),
                 running_mean_bias_deg: -deg(e.running_mean.correction_rad),
                 running_mean_sigma_deg: e.running_mean.sigma_rad.is_finite().then(|| deg(e.running_mean.sigma_rad)),
                 samples: e.samples_used,
@@ -334,5 +403,116 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, resumed: bool, wa
         delivery_digest: format!("{:016x}", shell.digest),
         out_of_order: shell.out_of_order,
         wall_s,
+        estimate_history: shell.history.entries.clone(),
+        sample_log: shell.engine.sample_log().clone(),
     }
+}
+
+/// Per radar, the report's row for the engine's current estimates (as [`run`] reports them).
+pub fn estimate_reports(engine: &Calibrator) -> Vec<EstimateReport> {
+    let deg = f64::to_degrees;
+    engine
+        .estimates()
+        .iter()
+        .map(|e| {
+            let sel = e.selected_estimate();
+            EstimateReport {
+                id: e.radar_id,
+                estimated_azimuth_bias_deg: -deg(sel.correction_rad),
+                estimated_sigma_deg: sel.sigma_rad.is_finite().then(|| deg(sel.sigma_rad)),
+                crlb_sigma_deg: e.crlb_sigma_rad.map(deg),
+                estimator: match e.selected {
+                    EstimatorKind::RunningMean => "running-mean".into(),
+                    EstimatorKind::Weighted => "weighted".into(),
+                },
+                weighted_bias_deg: -deg(e.weighted.correction_rad),
+                weighted_sigma_deg: e.weighted.sigma_rad.is_finite().then(|| deg(e.weighted.sigma_rad)),
+                running_mean_bias_deg: -deg(e.running_mean.correction_rad),
+                running_mean_sigma_deg: e.running_mean.sigma_rad.is_finite().then(|| deg(e.running_mean.sigma_rad)),
+                samples: e.samples_used,
+                samples_rejected: e.samples_rejected,
+                state: e.state.name().into(),
+            }
+        })
+        .collect()
+}
+
+/// The calibrator role without a process or shared memory (tests, reports of recorded data):
+/// the engine of `cfg` fed `plots` in the order given (global measurement-time order, as the
+/// role's watermarks deliver them), publishing on the role's schedule (the period, the σ
+/// fraction and the minimum interval of `cfg`, in measurement time), and the report the
+/// process would print. Nothing is persisted; the intake's counters (loss, rejections at
+/// the wire) are those of the engine.
+pub fn replay(cfg: &CalibratorRoleConfig, plots: &[Plot]) -> Result<CalibratorReport, CalibratorRoleError> {
+    let started = Instant::now();
+    let mut engine = Calibrator::new(cfg.sites.clone(), cfg.origin, cfg.engine.clone())?;
+    let period_ns = (cfg.publish_period_s * 1e9) as i64;
+    let min_interval_ns = (cfg.min_publish_interval_s * 1e9) as i64;
+    let mut epoch = 0u64;
+    let mut last_table = engine.corrections(epoch);
+    let mut last_published: Option<i64> = None;
+    let mut history = DecimatedLog::new(ESTIMATE_HISTORY_CAPACITY);
+    let mut digest: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut newest = i64::MIN;
+    let mut out_of_order = 0u64;
+    // The role's rule (`Shell::due`), on the engine alone.
+    let due = |engine: &Calibrator, epoch: u64, last: Option<i64>, last_table: &[Correction]| {
+        let now = engine.now_utc_ns();
+        let Some(last) = last else { return engine.last_sample_utc_ns().is_some() };
+        if now - last >= period_ns {
+            return true;
+        }
+        if now - last < min_interval_ns {
+            return false;
+        }
+        engine.corrections(epoch + 1).iter().zip(last_table).any(|(new, old)| {
+            new.state != old.state
+                || (new.azimuth_correction_rad - old.azimuth_correction_rad).abs()
+                    > cfg.publish_sigma_fraction * old.azimuth_sigma_rad.min(new.azimuth_sigma_rad)
+        })
+    };
+    for p in plots {
+        if p.measured_utc_ns < newest {
+            out_of_order += 1;
+        }
+        newest = newest.max(p.measured_utc_ns);
+        for v in [u64::from(p.radar_id), p.sequence, p.measured_utc_ns as u64, p.slant_range_m.to_bits(), p.azimuth_rad.to_bits()] {
+            digest = (digest ^ v).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        let _ = engine.process_plot(p);
+        if due(&engine, epoch, last_published, &last_table) {
+            epoch += 1;
+            last_table = engine.corrections(epoch);
+            history.push(EstimateHistoryEntry::of(&engine, epoch));
+            last_published = Some(engine.now_utc_ns());
+        }
+    }
+    engine.flush();
+    epoch += 1;
+    history.push(EstimateHistoryEntry::of(&engine, epoch));
+    let stats = engine.stats();
+    let own = |v: Vec<(&'static str, u64)>| v.into_iter().map(|(k, n)| (k.to_string(), n)).collect::<Vec<_>>();
+    let radars = estimate_reports(&engine);
+    Ok(CalibratorReport {
+        ended: "all_streams_ended".into(),
+        resumed: false,
+        samples_at_start: Vec::new(),
+        epochs_published: epoch,
+        last_epoch: epoch,
+        samples_used: radars.iter().map(|e| e.samples).max().unwrap_or(0),
+        radars,
+        plots_received: stats.plots_received,
+        plots_accepted: stats.plots_accepted,
+        plots_rejected: stats.plots_rejected_total(),
+        plots_rejected_by_reason: own(stats.plot_rejection_counts()).into_iter().filter(|(_, n)| *n > 0).collect(),
+        plots_published_by_radars: plots.len() as u64,
+        lost: stats.plots_lost.iter().sum(),
+        samples_rejected_by_reason: own(stats.sample_rejection_counts()).into_iter().filter(|(_, n)| *n > 0).collect(),
+        rules: own(stats.rule_counts()),
+        delivery_digest: format!("{digest:016x}"),
+        out_of_order,
+        wall_s: started.elapsed().as_secs_f64(),
+        estimate_history: history.entries,
+        sample_log: engine.sample_log().clone(),
+    })
 }

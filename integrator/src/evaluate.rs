@@ -246,6 +246,174 @@ where
     Ok(metrics)
 }
 
+/// A confirmed update whose track held plots of two or more aircraft over the last scan (one
+/// update counted in [`FusionMetrics::merged_updates`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MergeEvent {
+    pub time_utc_ns: i64,
+    pub track_id: u64,
+    /// The track's position at the update, system plane.
+    pub x_m: f64,
+    pub y_m: f64,
+    /// The aircraft the track held (ascending ids).
+    pub aircraft: Vec<u64>,
+}
+
+/// A time during which one aircraft was shown by two or more tracks at once (adds up to
+/// [`FusionMetrics::split_time_s`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SplitInterval {
+    pub truth_id: u64,
+    pub start_utc_ns: i64,
+    /// Exclusive.
+    pub end_utc_ns: i64,
+    /// The tracks that showed the aircraft during the interval (ascending ids).
+    pub tracks: Vec<u64>,
+    /// The aircraft's true position at the start and at the end of the interval, when known.
+    pub start: Option<PlaneXy>,
+    pub end: Option<PlaneXy>,
+}
+
+/// The events behind the false-merge and split rates of [`evaluate`], with times and positions
+/// (for drawing them): same definitions, same inputs.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FusionEvents {
+    /// In track order, then time.
+    pub merges: Vec<MergeEvent>,
+    /// In aircraft order, then time; adjacent intervals of one aircraft are joined.
+    pub splits: Vec<SplitInterval>,
+}
+
+/// The false-merge events and split intervals of a run (the module documentation has the
+/// definitions; [`evaluate`] counts the same events).
+pub fn fusion_events<F>(
+    targets: &[Target],
+    truth: F,
+    aircraft: &[TruthInterval],
+    config: &EvaluationConfig,
+) -> Result<FusionEvents, EvaluateError>
+where
+    F: Fn(u64, i64) -> Option<PlaneXy>,
+{
+    let w = config.scan_window_ns;
+    if w <= 0 {
+        return Err(EvaluateError::BadWindow(w));
+    }
+    let mut lives: BTreeMap<u64, (i64, i64)> = BTreeMap::new();
+    for a in aircraft {
+        if a.end_utc_ns < a.start_utc_ns {
+            return Err(EvaluateError::BadInterval(a.truth_id));
+        }
+        if lives.insert(a.truth_id, (a.start_utc_ns, a.end_utc_ns)).is_some() {
+            return Err(EvaluateError::DuplicateAircraft(a.truth_id));
+        }
+    }
+    let mut by_track: BTreeMap<u64, Vec<&Target>> = BTreeMap::new();
+    for t in targets.iter().filter(|t| t.validate().is_ok()) {
+        by_track.entry(t.track_id).or_default().push(t);
+    }
+    let mut events = FusionEvents::default();
+    let mut shown: BTreeMap<u64, BTreeMap<u64, Vec<(i64, i64)>>> = BTreeMap::new();
+    for (&track_id, updates) in &by_track {
+        let confirmed_from = updates
+            .iter()
+            .find(|t| t.status() == Some(TargetStatus::Confirmed))
+            .map(|t| t.time_utc_ns);
+        let end = updates
+            .iter()
+            .find(|t| t.status() == Some(TargetStatus::Deleted))
+            .map_or(i64::MAX, |t| t.time_utc_ns);
+        let mut seen: BTreeSet<(RadarId, u64)> = BTreeSet::new();
+        let mut plots: Vec<(i64, u64)> = Vec::new();
+        for t in updates {
+            let status = t.status();
+            if status == Some(TargetStatus::Deleted) {
+                continue;
+            }
+            if seen.insert((t.newest_plot_radar_id, t.newest_plot_sequence)) {
+                plots.push((t.time_utc_ns, t.newest_plot_truth_id));
+            }
+            if status != Some(TargetStatus::Confirmed) {
+                continue;
+            }
+            let u = t.time_utc_ns;
+            let held: BTreeSet<u64> = plots
+                .iter()
+                .filter(|&&(pt, a)| a != 0 && pt > u.saturating_sub(w) && pt <= u)
+                .map(|&(_, a)| a)
+                .collect();
+            if held.len() >= 2 {
+                events.merges.push(MergeEvent {
+                    time_utc_ns: u,
+                    track_id,
+                    x_m: t.x_m,
+                    y_m: t.y_m,
+                    aircraft: held.into_iter().collect(),
+                });
+            }
+        }
+        let Some(from) = confirmed_from else { continue };
+        for &(u, a) in &plots {
+            if a == 0 {
+                continue;
+            }
+            let (lo, hi) = (u.max(from), u.saturating_add(w).min(end));
+            if lo < hi {
+                shown.entry(a).or_default().entry(track_id).or_default().push((lo, hi));
+            }
+        }
+    }
+    for (&a, &(start, end)) in &lives {
+        let Some(per_track) = shown.get(&a) else { continue };
+        // (time, +1/−1, track) of each track's merged intervals, clipped to the aircraft's life.
+        let mut edges: Vec<(i64, i32, u64)> = Vec::new();
+        for (&track, intervals) in per_track {
+            for (lo, hi) in union(intervals) {
+                let (lo, hi) = (lo.max(start), hi.min(end));
+                if lo < hi {
+                    edges.push((lo, 1, track));
+                    edges.push((hi, -1, track));
+                }
+            }
+        }
+        // At equal times the ends come first, as in `evaluate` (−1 sorts before +1).
+        edges.sort_unstable();
+        let mut active: BTreeSet<u64> = BTreeSet::new();
+        let mut open: Option<(i64, BTreeSet<u64>)> = None;
+        let mut i = 0;
+        while i < edges.len() {
+            let t = edges[i].0;
+            while i < edges.len() && edges[i].0 == t {
+                let (_, d, track) = edges[i];
+                if d > 0 {
+                    active.insert(track);
+                } else {
+                    active.remove(&track);
+                }
+                i += 1;
+            }
+            match (&mut open, active.len() >= 2) {
+                (Some((_, tracks)), true) => tracks.extend(active.iter().copied()),
+                (None, true) => open = Some((t, active.clone())),
+                (Some(_), false) => {
+                    if let Some((from, tracks)) = open.take() {
+                        events.splits.push(SplitInterval {
+                            truth_id: a,
+                            start_utc_ns: from,
+                            end_utc_ns: t,
+                            tracks: tracks.into_iter().collect(),
+                            start: truth(a, from),
+                            end: truth(a, t),
+                        });
+                    }
+                }
+                (None, false) => {}
+            }
+        }
+    }
+    Ok(events)
+}
+
 /// Union of half-open intervals, sorted.
 fn union(intervals: &[(i64, i64)]) -> Vec<(i64, i64)> {
     let mut v = intervals.to_vec();
@@ -387,6 +555,39 @@ mod tests {
         assert!((m.split_rate - 11.0 / 40.0).abs() < 1e-12);
         assert!((m.completeness - 1.0).abs() < 1e-12);
         assert_eq!(m.confirmed_tracks, 2);
+    }
+
+    #[test]
+    fn events_are_the_ones_evaluate_counts() {
+        // The split case: track 2 shows aircraft 5 on [10, 21).
+        let mut targets = Vec::new();
+        for (k, t) in (0..40).step_by(4).enumerate() {
+            targets.push(upd(1, t, k as u64 + 1, 5, C, 0.0));
+        }
+        targets.push(upd(2, 10, 50, 5, C, 0.0));
+        targets.push(upd(2, 14, 51, 5, C, 0.0));
+        targets.push(upd(2, 18, 52, 5, C, 0.0));
+        targets.push(upd(2, 21, 52, 5, D, 0.0));
+        // The merge case: track 3 alternates aircraft 6 and 7 every 2 s.
+        for k in 0..10u64 {
+            let status = if k == 0 { T } else { C };
+            targets.push(upd(3, 2 * k as i64, 100 + k, 6 + k % 2, status, 1.0));
+        }
+        let life = [5, 6, 7].map(|id| TruthInterval {
+            truth_id: id,
+            start_utc_ns: 0,
+            end_utc_ns: 40 * S,
+        });
+        let m = evaluate(&targets, truth_at_zero, &life, &W).unwrap();
+        let e = fusion_events(&targets, truth_at_zero, &life, &W).unwrap();
+        assert_eq!(e.merges.len() as u64, m.merged_updates);
+        assert!(e.merges.iter().all(|m| m.track_id == 3 && m.aircraft == vec![6, 7] && m.x_m == 1.0));
+        let split_s: f64 = e.splits.iter().map(|s| (s.end_utc_ns - s.start_utc_ns) as f64 * 1e-9).sum();
+        assert!((split_s - m.split_time_s).abs() < 1e-9);
+        assert_eq!(e.splits.len(), 1);
+        let s = &e.splits[0];
+        assert_eq!((s.truth_id, s.start_utc_ns, s.end_utc_ns, s.tracks.clone()), (5, 10 * S, 21 * S, vec![1, 2]));
+        assert_eq!(s.start, Some(PlaneXy { x_m: 0.0, y_m: 0.0 }));
     }
 
     #[test]

@@ -49,5 +49,6 @@ pub use corrector::{CorrectionTable, CorrectionTableError, CorrectionTableStats}
 pub use evaluate::{evaluate, EvaluateError, EvaluationConfig, FusionMetrics, TruthInterval};
 pub use tracker::{Rejection, Tracker, TrackerStats};
 pub use types::{GaussianState, ImmState, Measurement, PlotOrigin, MODES};
+pub mod cat062_out;
 pub mod run;
 pub use run::{run, IntegratorReport, IntegratorRoleConfig, IntegratorRoleError};

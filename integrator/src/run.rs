@@ -23,6 +23,8 @@ pub struct IntegratorRoleConfig {
     pub origin: SystemOrigin,
     pub tracker: TrackerConfig,
     pub delivery: Delivery,
+    /// CAT062 out (`udp://…` or `file:…`), with the SAC/SIC it sends as.
+    pub cat062: Option<(String, u8, u8)>,
 }
 
 impl IntegratorRoleConfig {
@@ -33,6 +35,7 @@ impl IntegratorRoleConfig {
             origin,
             tracker: TrackerConfig::corrected_tight_gate(),
             delivery: Delivery::Live,
+            cat062: None,
         }
     }
 }
@@ -47,6 +50,8 @@ pub enum IntegratorRoleError {
     Publish(String),
     #[error("cannot read corrections: {0}")]
     Corrections(String),
+    #[error(transparent)]
+    Cat062(#[from] crate::cat062_out::Cat062Error),
 }
 
 /// What the integrator reports when it ends.
@@ -72,6 +77,7 @@ pub struct IntegratorReport {
     pub target_updates_published: u64,
     pub correction_tables_received: u64,
     pub corrections_rejected: u64,
+    pub cat062: Option<crate::cat062_out::Cat062Stats>,
     pub wall_s: f64,
 }
 
@@ -84,6 +90,7 @@ struct Shell {
     batch_sequence: u64,
     targets_published: u64,
     tables_received: u64,
+    cat062: Option<crate::cat062_out::Cat062Output>,
     failure: Option<IntegratorRoleError>,
 }
 
@@ -122,6 +129,9 @@ impl Shell {
         sample.send().map_err(|e| IntegratorRoleError::Publish(format!("{e:?}")))?;
         self.notifier.notify().map_err(|e| IntegratorRoleError::Publish(format!("notify: {e:?}")))?;
         self.targets_published += targets.len() as u64;
+        if let Some(out) = &mut self.cat062 {
+            out.send(targets)?;
+        }
         Ok(())
     }
 }
@@ -160,6 +170,10 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         batch_sequence: 0,
         targets_published: 0,
         tables_received: 0,
+        cat062: match &cfg.cat062 {
+            Some((dest, sac, sic)) => Some(crate::cat062_out::Cat062Output::open(dest, *sac, *sic, cfg.origin)?),
+            None => None,
+        },
         failure: None,
     };
     let end = intake.run(&mut shell)?;
@@ -173,6 +187,9 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         shell.publish(&last, false)?;
     }
     shell.publish(&[], true)?;
+    if let Some(out) = &mut shell.cat062 {
+        out.finish()?;
+    }
     Ok(report(&shell, &intake.stats(), end, cfg.delivery, started.elapsed().as_secs_f64()))
 }
 
@@ -207,6 +224,7 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, delivery: Deliver
         target_updates_published: shell.targets_published,
         correction_tables_received: shell.tables_received,
         corrections_rejected: shell.table.stats().rejected_total(),
+        cat062: shell.cat062.as_ref().map(|o| o.stats),
         wall_s,
     }
 }

@@ -5,6 +5,7 @@
 //! on the WGS-84 ellipsoid). The role's entry point is [`run::run`].
 
 pub mod emit;
+pub mod feeds;
 pub mod run;
 pub mod simulator;
 pub mod source;

@@ -58,6 +58,8 @@ pub enum PublisherError {
     NoSubscribers { have: usize, want: usize, waited_s: f64 },
     #[error("sending on {PLOTS_SERVICE} failed: {0}")]
     Send(String),
+    #[error("radar source: {0}")]
+    Source(String),
 }
 
 /// How long an M7b publisher waits at start for the calibrator's current correction table.
@@ -106,54 +108,98 @@ pub fn simulated_batches(scenario: &Scenario, radar_id: RadarId) -> Result<Vec<B
     Ok(batches(&plots, &boundaries, scenario.batching))
 }
 
+/// A radar's way into shared memory: its plots service, the back-pressured publisher, the
+/// wake-up notifier, and the consumers' handshake.
+pub struct Outlet {
+    pub services: Services,
+    _plots: boresight_wire::services::PlotService,
+    publisher: PlotPublisher,
+    notifier: boresight_wire::services::Notifier,
+    stalled_discards: Arc<AtomicU64>,
+    radar_id: RadarId,
+}
+
+impl Outlet {
+    pub fn open(prefix: &str, radar_id: RadarId) -> Result<Self, PublisherError> {
+        let services = Services::open(prefix, &format!("publisher_{radar_id}"))?;
+        let plots = services.plots(radar_id)?;
+        let stalled_discards = Arc::new(AtomicU64::new(0));
+        let publisher = services.plot_publisher(&plots, stalled_discards.clone())?;
+        let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
+        Ok(Self { services, _plots: plots, publisher, notifier, stalled_discards, radar_id })
+    }
+
+    /// Handshake (see `boresight_wire::plot::PlotsReady`): an empty batch at `t0_utc_ns`,
+    /// repeated every 50 ms for consumers that subscribe later (the service keeps no
+    /// history), until `wait_subscribers` consumers answered that their subscriber is
+    /// connected. `Ok(false)`: a termination signal came first.
+    pub fn handshake(
+        &self,
+        wait_subscribers: usize,
+        wait_timeout: Duration,
+        t0_utc_ns: i64,
+        stats: &mut PublisherStats,
+    ) -> Result<bool, PublisherError> {
+        let ready_service = self.services.plots_ready(self.radar_id)?;
+        let ready = ready_service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| PublisherError::Send(format!("ready subscriber: {e:?}")))?;
+        let mut answered = std::collections::BTreeSet::new();
+        let wait_start = Instant::now();
+        let mut last_hello: Option<Instant> = None;
+        while answered.len() < wait_subscribers {
+            if last_hello.is_none_or(|t| t.elapsed() > Duration::from_millis(50)) {
+                self.send(t0_utc_ns, &[], false, stats)?;
+                last_hello = Some(Instant::now());
+            }
+            while let Ok(Some(answer)) = ready.receive() {
+                if answer.radar_id == self.radar_id {
+                    answered.insert(answer.consumer_id);
+                }
+            }
+            if answered.len() >= wait_subscribers {
+                break;
+            }
+            if wait_start.elapsed() > wait_timeout {
+                return Err(PublisherError::NoSubscribers {
+                    have: answered.len(),
+                    want: wait_subscribers,
+                    waited_s: wait_start.elapsed().as_secs_f64(),
+                });
+            }
+            if self.services.node.wait(Duration::from_millis(2)).is_err() {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// Sends one batch (waiting while a consumer is full) and wakes the consumers.
+    pub fn send(&self, watermark_utc_ns: i64, plots: &[Plot], end_of_stream: bool, stats: &mut PublisherStats) -> Result<(), PublisherError> {
+        send(&self.publisher, &self.notifier, self.radar_id, watermark_utc_ns, plots, end_of_stream, stats)?;
+        stats.stalled_discards = self.stalled_discards.load(Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// True once SIGINT/SIGTERM arrived (checks without sleeping).
+    pub fn terminated(&self) -> bool {
+        self.services.node.wait(Duration::ZERO).is_err()
+    }
+}
+
 /// Runs the publisher until its source is exhausted or SIGINT/SIGTERM.
 pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     let started = Instant::now();
     let batches = simulated_batches(&cfg.scenario, cfg.radar_id)?;
-    let services = Services::open(&cfg.prefix, &format!("publisher_{}", cfg.radar_id))?;
-    let plots = services.plots(cfg.radar_id)?;
-    let stalled_discards = Arc::new(AtomicU64::new(0));
-    let publisher = services.plot_publisher(&plots, stalled_discards.clone())?;
-    let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
+    let outlet = Outlet::open(&cfg.prefix, cfg.radar_id)?;
+    let services = &outlet.services;
     let mut stats = PublisherStats { radar_id: cfg.radar_id, ..Default::default() };
-
-    // Handshake (see `boresight_wire::plot::PlotsReady`): an empty batch, repeated every
-    // 50 ms for consumers that subscribe later (the service keeps no history), until every
-    // expected consumer has answered that its subscriber is connected.
-    let ready_service = services.plots_ready(cfg.radar_id)?;
-    let ready = ready_service
-        .subscriber_builder()
-        .create()
-        .map_err(|e| PublisherError::Send(format!("ready subscriber: {e:?}")))?;
     let t0 = cfg.scenario.start_utc_ns;
-    let mut answered = std::collections::BTreeSet::new();
-    let wait_start = Instant::now();
-    let mut last_hello: Option<Instant> = None;
-    while answered.len() < cfg.wait_subscribers {
-        if last_hello.is_none_or(|t| t.elapsed() > Duration::from_millis(50)) {
-            send(&publisher, &notifier, cfg.radar_id, t0, &[], false, &mut stats)?;
-            last_hello = Some(Instant::now());
-        }
-        while let Ok(Some(answer)) = ready.receive() {
-            if answer.radar_id == cfg.radar_id {
-                answered.insert(answer.consumer_id);
-            }
-        }
-        if answered.len() >= cfg.wait_subscribers {
-            break;
-        }
-        if wait_start.elapsed() > cfg.wait_timeout {
-            return Err(PublisherError::NoSubscribers {
-                have: answered.len(),
-                want: cfg.wait_subscribers,
-                waited_s: wait_start.elapsed().as_secs_f64(),
-            });
-        }
-        if services.node.wait(Duration::from_millis(2)).is_err() {
-            stats.terminated = true;
-            stats.wall_s = started.elapsed().as_secs_f64();
-            return Ok(stats);
-        }
+    if !outlet.handshake(cfg.wait_subscribers, cfg.wait_timeout, t0, &mut stats)? {
+        stats.terminated = true;
+        stats.wall_s = started.elapsed().as_secs_f64();
+        return Ok(stats);
     }
 
     let mut m7b = if cfg.apply_corrections {
@@ -187,7 +233,7 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
             }
         } else if last_signal_check.elapsed() > Duration::from_millis(20) {
             last_signal_check = Instant::now();
-            if services.node.wait(Duration::ZERO).is_err() {
+            if outlet.terminated() {
                 stats.terminated = true;
                 break;
             }
@@ -196,15 +242,14 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
             Some(corrector) => {
                 corrector.poll(&mut stats);
                 let corrected: Vec<Plot> = batch.plots.iter().map(|p| corrector.apply(p, &mut stats)).collect();
-                send(&publisher, &notifier, cfg.radar_id, batch.watermark_utc_ns, &corrected, false, &mut stats)?;
+                outlet.send(batch.watermark_utc_ns, &corrected, false, &mut stats)?;
             }
-            None => send(&publisher, &notifier, cfg.radar_id, batch.watermark_utc_ns, &batch.plots, false, &mut stats)?,
+            None => outlet.send(batch.watermark_utc_ns, &batch.plots, false, &mut stats)?,
         }
     }
     // The end of the stream, also after a termination request, so consumers finish cleanly.
     let end = batches.last().map_or(t0, |b| b.watermark_utc_ns);
-    send(&publisher, &notifier, cfg.radar_id, end, &[], true, &mut stats)?;
-    stats.stalled_discards = stalled_discards.load(Ordering::Relaxed);
+    outlet.send(end, &[], true, &mut stats)?;
     stats.wall_s = started.elapsed().as_secs_f64();
     Ok(stats)
 }

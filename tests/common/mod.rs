@@ -59,17 +59,48 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-/// Runs the binary to completion with a deadline (kills it on expiry).
+/// Runs the binary to completion with a deadline (stops it on expiry). Its output is read
+/// while it runs: a report larger than a pipe's buffer must not block it.
 pub fn run(args: &[&str], deadline: Duration) -> Output {
-    let mut child = Command::new(bin())
+    let child = Command::new(bin())
         .args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("start boresight");
-    wait_with_deadline(&mut child, deadline);
-    child.wait_with_output().expect("collect output")
+    Collecting::new(child).finish(deadline)
+}
+
+/// Collects a child's output while it runs (a large report must not block it on a full
+/// pipe); `finish` waits for it with a deadline.
+pub struct Collecting {
+    pid: i32,
+    rx: std::sync::mpsc::Receiver<std::io::Result<Output>>,
+}
+
+impl Collecting {
+    pub fn new(child: Child) -> Self {
+        let pid = child.id() as i32;
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(child.wait_with_output());
+        });
+        Self { pid, rx }
+    }
+
+    pub fn finish(self, deadline: Duration) -> Output {
+        match self.rx.recv_timeout(deadline) {
+            Ok(out) => out.expect("collect output"),
+            Err(_) => {
+                // SAFETY: kill(2) on our own child: SIGTERM, then SIGKILL.
+                unsafe { kill(self.pid, 15) };
+                std::thread::sleep(Duration::from_secs(5));
+                unsafe { kill(self.pid, 9) };
+                panic!("process {} did not finish within {deadline:?}", self.pid);
+            }
+        }
+    }
 }
 
 pub fn wait_with_deadline(child: &mut Child, deadline: Duration) {

@@ -1,0 +1,31 @@
+//! Criterion benchmark of the end-to-end round trip over iceoryx2 (issue 5, item 3): one
+//! plot on the plots service (the pipeline's `send`, QoS and event wake-up) to an echo
+//! process (`boresight bench peer`, blocking in a WaitSet on the plots event's listener),
+//! and its answer back, the sender blocking in a WaitSet too. One iteration = one round
+//! trip; `bench latency` has the one-way percentiles.
+
+use boresight_bench::peer::{spawn_peer, HopClient, PeerRole, Placement, RunDir};
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::path::Path;
+use std::time::Duration;
+
+fn round_trip(c: &mut Criterion) {
+    let run = RunDir::new("rt").expect("run directory");
+    let exe = Path::new(env!("CARGO_BIN_EXE_boresight"));
+    let mut client = HopClient::new(&run.prefix, "bench_round_trip").expect("hop client");
+    let role = PeerRole::IoxEcho { prefix: run.prefix.clone(), spin: false };
+    let mut echo = spawn_peer("echo", exe, &role, Placement::default()).expect("starting the echo peer");
+    client.handshake().expect("handshake with the echo peer");
+    let mut g = c.benchmark_group("iceoryx2");
+    g.bench_function("plot round trip (WaitSet both ways)", |b| {
+        b.iter_custom(|iters| client.round_trips(iters, false).expect("round trips"))
+    });
+    g.finish();
+    client.end().expect("end of stream");
+    let _ = echo.finish(Duration::from_secs(5));
+    drop(client);
+    drop(run);
+}
+
+criterion_group!(benches, round_trip);
+criterion_main!(benches);

@@ -1,0 +1,153 @@
+//! A run in-process, for the tests and the example: the simulator, the calibrator's replay, the
+//! tracker in the three fusion configurations, the evaluator, and the demo report's JSON.
+#![allow(dead_code)]
+
+use boresight_calibrator::run::{replay, CalibratorRoleConfig};
+use boresight_calibrator::{Calibrator, CalibratorConfig, CalibratorReport};
+use boresight_integrator::{evaluate, CorrectionTable, EvaluationConfig, FusionMetrics, Tracker, TrackerConfig, TruthInterval};
+use boresight_publisher::simulator::{SimulatedRadar, World};
+use boresight_report::FUSION_KEYS;
+use boresight_scenario::Scenario;
+use boresight_wire::{Plot, RadarSet, Target};
+use serde_json::json;
+use std::collections::BTreeMap;
+
+pub const WIDE_GATE_M: f64 = 3.0 * 1852.0;
+
+/// The embedded default, shortened to `duration_s` and `aircraft`.
+pub fn scenario(duration_s: f64, aircraft: u32) -> Scenario {
+    let text = include_str!("../../../scenario/src/default.toml")
+        .replace("duration_s = 900.0", &format!("duration_s = {duration_s:.1}"))
+        .replace("count = 60", &format!("count = {aircraft}"));
+    Scenario::from_toml_str(&text, "short").expect("scenario")
+}
+
+pub struct Run {
+    pub scenario: Scenario,
+    pub world: World,
+    pub plots: Vec<Plot>,
+    pub intervals: Vec<TruthInterval>,
+    pub scan_window_ns: i64,
+    pub calibrator: CalibratorReport,
+    pub targets: Vec<(String, Vec<Target>)>,
+    pub metrics: Vec<FusionMetrics>,
+}
+
+pub fn simulate(scenario: Scenario) -> Run {
+    let world = World::from_scenario(&scenario);
+    let mut plots: Vec<Plot> =
+        scenario.radars.iter().flat_map(|r| SimulatedRadar::new(r).plots(&world, scenario.seed)).collect();
+    plots.sort_by_key(|p| (p.measured_utc_ns, p.radar_id, p.sequence));
+    let mut span: BTreeMap<u64, (i64, i64)> = BTreeMap::new();
+    for p in &plots {
+        let e = span.entry(p.truth_id).or_insert((p.measured_utc_ns, p.measured_utc_ns));
+        e.1 = e.1.max(p.measured_utc_ns);
+    }
+    let intervals: Vec<TruthInterval> =
+        span.into_iter().map(|(id, (a, b))| TruthInterval { truth_id: id, start_utc_ns: a, end_utc_ns: b }).collect();
+    let longest_scan_s = scenario.radars.iter().map(|r| r.site.scan_period_s).fold(0.0, f64::max);
+    let scan_window_ns = (1.5 * longest_scan_s * 1e9) as i64;
+
+    let role = CalibratorRoleConfig::new("unused", scenario.sites(), scenario.origin);
+    let calibrator = replay(&role, &plots).expect("calibrator replay");
+
+    // The three configurations; the corrected one gets the calibrator's table every 10 s of
+    // measurement time (M7a, as the integrator does live).
+    let mut targets = Vec::new();
+    for key in FUSION_KEYS {
+        let config = match key {
+            "uncorrected_wide_gate" => TrackerConfig::uncorrected_wide_gate(WIDE_GATE_M),
+            "uncorrected_tight_gate" => TrackerConfig::uncorrected_tight_gate(),
+            _ => TrackerConfig::corrected_tight_gate(),
+        };
+        let corrected = key == "corrected_tight_gate";
+        let mut tracker = Tracker::new(scenario.sites(), scenario.origin, config).expect("tracker");
+        let mut table = CorrectionTable::new(RadarSet::new(scenario.radar_ids()));
+        let mut engine = Calibrator::new(scenario.sites(), scenario.origin, CalibratorConfig::default()).expect("engine");
+        let (mut epoch, mut next_ns) = (0u64, plots[0].measured_utc_ns);
+        let mut out = Vec::new();
+        for p in &plots {
+            if corrected {
+                let _ = engine.process_plot(p);
+                if p.measured_utc_ns >= next_ns {
+                    epoch += 1;
+                    table.update_all(&engine.corrections(epoch));
+                    next_ns = p.measured_utc_ns + 10_000_000_000;
+                }
+            }
+            out.extend(tracker.process_batch(std::slice::from_ref(p), &table));
+        }
+        if let Some(clock) = tracker.clock_utc_ns() {
+            out.extend(tracker.advance_to(clock + 3_600_000_000_000));
+        }
+        targets.push((key.to_string(), out));
+    }
+    let metrics = targets
+        .iter()
+        .map(|(_, t)| {
+            evaluate(
+                t,
+                |id, t_ns| world.truth_at_utc(id, t_ns).map(|s| s.plane),
+                &intervals,
+                &EvaluationConfig { scan_window_ns },
+            )
+            .expect("metrics")
+        })
+        .collect();
+    Run { scenario, world, plots, intervals, scan_window_ns, calibrator, targets, metrics }
+}
+
+/// The demo report's JSON (architecture.md), as the launcher's `report::build` writes it.
+pub fn report_json(run: &Run) -> serde_json::Value {
+    let fusion_row = |m: &FusionMetrics| {
+        json!({
+            "false_merge_rate": m.false_merge_rate, "split_rate": m.split_rate, "rmse_m": m.rmse_m,
+            "completeness": m.completeness, "confirmed_tracks": m.confirmed_tracks,
+            "confirmed_updates": m.confirmed_updates, "merged_updates": m.merged_updates,
+            "aircraft_time_s": m.aircraft_time_s, "split_time_s": m.split_time_s,
+        })
+    };
+    let radars: Vec<serde_json::Value> = run
+        .scenario
+        .radars
+        .iter()
+        .map(|r| {
+            let e = run.calibrator.radars.iter().find(|e| e.id == r.site.id).expect("estimate");
+            json!({
+                "id": r.site.id, "name": r.site.name, "injected_azimuth_bias_deg": r.azimuth_bias_deg,
+                "estimated_azimuth_bias_deg": e.estimated_azimuth_bias_deg, "estimated_sigma_deg": e.estimated_sigma_deg,
+                "crlb_sigma_deg": e.crlb_sigma_deg,
+                "error_in_crlb_sigmas": e.crlb_sigma_deg.map(|c| (e.estimated_azimuth_bias_deg - r.azimuth_bias_deg) / c),
+                "samples": e.samples, "samples_rejected": e.samples_rejected, "state": e.state, "estimator": e.estimator,
+                "weighted_bias_deg": e.weighted_bias_deg, "weighted_sigma_deg": e.weighted_sigma_deg,
+                "running_mean_bias_deg": e.running_mean_bias_deg, "running_mean_sigma_deg": e.running_mean_sigma_deg,
+                "plots_published": run.plots.iter().filter(|p| p.radar_id == r.site.id).count(),
+            })
+        })
+        .collect();
+    let n = run.plots.len();
+    json!({
+        "scenario": { "seed": run.scenario.seed, "duration_s": run.scenario.duration_s, "speed": 0.0, "batching": "plot",
+                      "radars": run.scenario.radars.len(), "aircraft": run.world.aircraft.len() },
+        "wall_s": 0.5,
+        "plots": { "published": n, "received": n, "lost": 0, "rejected": 0, "calibrator_received": n, "integrator_received": n },
+        "radars": radars,
+        "fusion": {
+            "uncorrected_wide_gate": fusion_row(&run.metrics[0]),
+            "uncorrected_tight_gate": fusion_row(&run.metrics[1]),
+            "corrected_tight_gate": fusion_row(&run.metrics[2]),
+            "wide_gate_m": WIDE_GATE_M, "aircraft_observed": run.intervals.len(),
+        },
+        "latency_us": { "p50": 12.5, "p90": 20.0, "p99": 40.0, "p999": 80.0, "max": 120.0, "samples": 1000 },
+        "processes": { "calibrator": serde_json::to_value(&run.calibrator).expect("calibrator json") },
+    })
+}
+
+pub fn titles(key: &str) -> &'static str {
+    match key {
+        "uncorrected_wide_gate" => "uncorrected + wide gate",
+        "uncorrected_tight_gate" => "uncorrected + tight gate",
+        _ => "corrected + tight gate",
+    }
+}
+
