@@ -145,6 +145,9 @@ enum Command {
         /// iceoryx2 prefix of the run (default: a fresh one per run).
         #[arg(long)]
         prefix: Option<String>,
+        /// No progress line (there is none anyway when standard error is not a terminal).
+        #[arg(long)]
+        quiet: bool,
     },
     /// Benchmarks: accuracy of the calibrator against the Cramér–Rao bound.
     Bench {
@@ -166,6 +169,9 @@ enum Command {
         /// iceoryx2 prefix of the run (default: a fresh one per run).
         #[arg(long)]
         prefix: Option<String>,
+        /// No progress line (there is none anyway when standard error is not a terminal).
+        #[arg(long)]
+        quiet: bool,
     },
 }
 
@@ -353,13 +359,15 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             eprintln!("bench accuracy: {seeds} seeds in {:.1} s wall", started.elapsed().as_secs_f64());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Run { config, json, duration, timeout_s, prefix } => {
+        Command::Run { config, json, duration, timeout_s, prefix, quiet } => {
             let deployment = boresight_scenario::deployment::Deployment::from_file(&config)?;
-            launcher::run_deployment(&deployment, &config, json, duration, Duration::from_secs_f64(timeout_s.max(1.0)), prefix)
+            let timeout = Duration::from_secs_f64(timeout_s.max(1.0));
+            launcher::run_deployment(&deployment, &config, json, duration, timeout, prefix, !quiet)
         }
-        Command::Demo { scenario, json, timeout_s, prefix } => {
+        Command::Demo { scenario, json, timeout_s, prefix, quiet } => {
             let loaded = load(&scenario)?;
-            launcher::demo(&loaded, scenario.as_deref(), json, Duration::from_secs_f64(timeout_s.max(1.0)), prefix)
+            let timeout = Duration::from_secs_f64(timeout_s.max(1.0));
+            launcher::demo(&loaded, scenario.as_deref(), json, timeout, prefix, !quiet)
         }
     }
 }

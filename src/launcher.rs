@@ -184,6 +184,8 @@ pub struct Plan {
     pub publishers: Vec<(String, Vec<String>)>,
     /// Stop the publishers (SIGTERM: they end their streams cleanly) after this long.
     pub stop_publishers_after: Option<Duration>,
+    /// A progress line on standard error while the run goes (only on a terminal).
+    pub progress: bool,
 }
 
 /// What the processes reported.
@@ -230,6 +232,7 @@ pub fn demo(
     json: bool,
     timeout: Duration,
     prefix: Option<String>,
+    progress: bool,
 ) -> anyhow::Result<ExitCode> {
     let mut radar_args = Vec::new();
     if let Some(p) = scenario_path {
@@ -253,6 +256,7 @@ pub fn demo(
             .collect(),
         radar_args,
         stop_publishers_after: None,
+        progress,
     };
     launch(&plan, prefix, timeout, |r| {
         let publishers: Vec<PublisherStats> = r
@@ -291,6 +295,8 @@ fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> 
         .map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
     let _guard = waitset.attach_notification(&target_listener).map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
     let mut collector = TargetCollector::new();
+    let corrections = services.correction_subscriber()?;
+    let mut progress = Progress::new(plan.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()));
     let mut common = vec!["--prefix".to_string(), prefix.to_string(), "--json".to_string()];
     common.extend(plan.radar_args.iter().cloned());
     let args = |role: &str, extra: &[String]| -> Vec<String> {
@@ -325,6 +331,7 @@ fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> 
             return Ok(Outcome::Interrupted);
         }
         collector.drain(&target_subscriber);
+        progress.update(&collector, &corrections);
         if !publishers_stopped && plan.stop_publishers_after.is_some_and(|d| started.elapsed() >= d) {
             publishers_stopped = true;
             for c in fleet.children.iter_mut().filter(|c| c.name.starts_with("publisher")) {
@@ -353,6 +360,7 @@ fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> 
     }
 
     collector.drain(&target_subscriber);
+    progress.clear();
     let mut publishers = Vec::new();
     let mut calibrator = None;
     let mut integrator = None;
@@ -379,6 +387,52 @@ fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> 
         latency,
         wall_s: started.elapsed().as_secs_f64(),
     })))
+}
+
+/// The progress line: simulated (measurement) time, fused plots per second, current estimates.
+struct Progress {
+    enabled: bool,
+    last: Instant,
+    last_count: usize,
+    estimates: std::collections::BTreeMap<u16, (f64, u8)>,
+}
+
+impl Progress {
+    fn new(enabled: bool) -> Self {
+        Self { enabled, last: Instant::now(), last_count: 0, estimates: Default::default() }
+    }
+
+    fn update(&mut self, collector: &TargetCollector, corrections: &boresight_wire::services::CorrectionSubscriber) {
+        if !self.enabled {
+            return;
+        }
+        while let Ok(Some(table)) = corrections.receive() {
+            for c in table.payload() {
+                self.estimates.insert(c.radar_id, (-c.azimuth_correction_rad.to_degrees(), c.state));
+            }
+        }
+        let dt = self.last.elapsed().as_secs_f64();
+        if dt < 0.5 {
+            return;
+        }
+        let rate = (collector.targets.len() - self.last_count) as f64 / dt;
+        self.last = Instant::now();
+        self.last_count = collector.targets.len();
+        let first = collector.targets.first().map_or(0, |t| t.time_utc_ns);
+        let t_s = collector.targets.iter().map(|t| t.time_utc_ns).max().map_or(0.0, |t| (t - first) as f64 * 1e-9);
+        let mut line = format!("\r[boresight] t = {t_s:7.1} s simulated | {rate:9.0} plots/s fused");
+        for (id, (bias, state)) in &self.estimates {
+            let mark = if *state == boresight_wire::CorrectionState::Converged as u8 { "" } else { "?" };
+            line += &format!(" | radar {id}: {bias:+.4}°{mark}");
+        }
+        eprint!("{line}   ");
+    }
+
+    fn clear(&self) {
+        if self.enabled {
+            eprintln!();
+        }
+    }
 }
 
 /// Takes in the integrator's target updates: keeps them for the evaluator, and the time from
@@ -444,6 +498,7 @@ pub fn run_deployment(
     duration: Option<f64>,
     timeout: Duration,
     prefix: Option<String>,
+    progress: bool,
 ) -> anyhow::Result<ExitCode> {
     let recorded = deployment
         .radars
@@ -472,6 +527,7 @@ pub fn run_deployment(
             .collect(),
         // Belt and braces for live sources: the publishers stop themselves after `duration`.
         stop_publishers_after: duration.map(|d| Duration::from_secs_f64(d.max(0.0) + 5.0)),
+        progress,
     };
     launch(&plan, prefix, timeout, |r| {
         let report = report::build_run(deployment, &r);
