@@ -172,6 +172,10 @@ enum Command {
         /// No progress line (there is none anyway when standard error is not a terminal).
         #[arg(long)]
         quiet: bool,
+        /// Also write a report for a person: DIR/index.html (self-contained, SVG figures)
+        /// and DIR/report.json.
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
 }
 
@@ -364,10 +368,10 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             let timeout = Duration::from_secs_f64(timeout_s.max(1.0));
             launcher::run_deployment(&deployment, &config, json, duration, timeout, prefix, !quiet)
         }
-        Command::Demo { scenario, json, timeout_s, prefix, quiet } => {
+        Command::Demo { scenario, json, timeout_s, prefix, quiet, report } => {
             let loaded = load(&scenario)?;
             let timeout = Duration::from_secs_f64(timeout_s.max(1.0));
-            launcher::demo(&loaded, scenario.as_deref(), json, timeout, prefix, !quiet)
+            launcher::demo(&loaded, scenario.as_deref(), json, timeout, prefix, !quiet, report.as_deref())
         }
     }
 }

@@ -128,19 +128,6 @@ pub struct FusionBlock {
     pub aircraft_observed: usize,
 }
 
-/// The fusion block: the live run's targets (corrected + tight gate), and both baselines replayed.
-pub fn fusion_block(scenario: &Scenario, truth: &Truth, live_targets: &[Target]) -> anyhow::Result<FusionBlock> {
-    let wide = truth.replay(scenario, tracker_config(FusionArg::UncorrectedWideGate, 0.99, WIDE_GATE_M))?;
-    let tight = truth.replay(scenario, tracker_config(FusionArg::UncorrectedTightGate, 0.99, WIDE_GATE_M))?;
-    Ok(FusionBlock {
-        uncorrected_wide_gate: truth.metrics(&wide)?.into(),
-        uncorrected_tight_gate: truth.metrics(&tight)?.into(),
-        corrected_tight_gate: truth.metrics(live_targets)?.into(),
-        wide_gate_m: WIDE_GATE_M,
-        aircraft_observed: truth.intervals.len(),
-    })
-}
-
 /// The fusion block with the target streams behind it: the baselines replayed, and the live
 /// run's (corrected + tight gate), for the HTML report's fused-tracks figure.
 pub struct FusionRuns {
@@ -149,7 +136,8 @@ pub struct FusionRuns {
     pub uncorrected_tight_gate: Vec<Target>,
 }
 
-/// As [`fusion_block`], keeping the baselines' targets.
+/// The fusion block: the live run's targets (corrected + tight gate), and both baselines
+/// replayed in-process on the same plots, keeping the baselines' targets.
 pub fn fusion_runs(scenario: &Scenario, truth: &Truth, live_targets: &[Target]) -> anyhow::Result<FusionRuns> {
     let wide = truth.replay(scenario, tracker_config(FusionArg::UncorrectedWideGate, 0.99, WIDE_GATE_M))?;
     let tight = truth.replay(scenario, tracker_config(FusionArg::UncorrectedTightGate, 0.99, WIDE_GATE_M))?;

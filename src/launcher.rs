@@ -233,6 +233,7 @@ pub fn demo(
     timeout: Duration,
     prefix: Option<String>,
     progress: bool,
+    report_dir: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
     let mut radar_args = Vec::new();
     if let Some(p) = scenario_path {
@@ -266,8 +267,13 @@ pub fn demo(
             .collect::<Result<_, _>>()
             .context("a publisher's result")?;
         let truth = crate::evaluation::Truth::simulate(scenario);
-        let fusion = crate::evaluation::fusion_block(scenario, &truth, &r.targets)?;
-        let report = report::build(scenario, &publishers, &r.calibrator, &r.integrator, fusion, r.latency, r.wall_s);
+        let runs = crate::evaluation::fusion_runs(scenario, &truth, &r.targets)?;
+        let report =
+            report::build(scenario, &publishers, &r.calibrator, &r.integrator, runs.block.clone(), r.latency, r.wall_s);
+        if let Some(dir) = report_dir {
+            report::write_html(dir, &report, scenario, &truth, &runs, &r.targets)?;
+            eprintln!("launcher: report written to {}", dir.join("index.html").display());
+        }
         if json {
             println!("{}", serde_json::to_string(&report)?);
         } else {

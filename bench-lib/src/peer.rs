@@ -436,8 +436,19 @@ pub fn write_bench_scenario(
     duration_s: f64,
     batching: Batching,
 ) -> anyhow::Result<(PathBuf, Scenario)> {
+    write_bench_scenario_seeded(dir, name, aircraft, duration_s, batching, 7)
+}
+
+pub fn write_bench_scenario_seeded(
+    dir: &Path,
+    name: &str,
+    aircraft: u32,
+    duration_s: f64,
+    batching: Batching,
+    seed: u64,
+) -> anyhow::Result<(PathBuf, Scenario)> {
     let path = dir.join(name);
-    std::fs::write(&path, bench_scenario_toml(aircraft, duration_s, batching, 7)?)
+    std::fs::write(&path, bench_scenario_toml(aircraft, duration_s, batching, seed)?)
         .with_context(|| format!("writing {}", path.display()))?;
     let scenario = Scenario::from_file(&path)?;
     Ok((path, scenario))
@@ -671,7 +682,7 @@ pub fn serve<S>(
                 continue;
             }
             spins = spins.wrapping_add(1);
-            if spins % 1024 == 0 && last.elapsed() >= tick {
+            if spins.is_multiple_of(1024) && last.elapsed() >= tick {
                 if idle(state)? == Flow::Done {
                     return Ok(true);
                 }
@@ -1077,7 +1088,7 @@ pub fn cat048_datagram(plot: &Plot, sent_mono_ns: u64, sequence: u64) -> anyhow:
         special_purpose: Some(sp),
         ..Default::default()
     };
-    Ok(Block::Cat048(vec![rec]).encode().map_err(|e| anyhow!("CAT048 encode: {e}"))?)
+    Block::Cat048(vec![rec]).encode().map_err(|e| anyhow!("CAT048 encode: {e}"))
 }
 
 /// Decodes a hop datagram back into a plot, with the send time and sequence from SP.

@@ -16,7 +16,8 @@
 //! **Integrator cost per plot.** In-process: a fresh [`Tracker`] with converged
 //! corrections for every radar takes the same merged stream batch by batch
 //! ([`Tracker::process_batch`]); the first scans (track initiation) are
-//! processed untimed, the rest timed.
+//! processed untimed, the rest timed; scenarios of one duration for every size
+//! (see [`integrator_cost`]).
 //!
 //! Scenarios: the default scenario's three radars and [`peer::BENCH_DENSITY_PER_KM2`]
 //! (the picture grows in area, not in density).
@@ -38,6 +39,8 @@ pub const GOAL_SLICES_PLOTS_PER_S: f64 = 1_000_000.0;
 pub const GOAL_COST_RATIO: f64 = 2.0;
 /// Simulated seconds processed untimed before the integrator's cost is timed (≈ 4 scans).
 pub const COST_WARMUP_S: f64 = 20.0;
+/// Simulated seconds of every cost scenario (warm-up included).
+pub const COST_DURATION_S: f64 = 60.0;
 
 #[derive(Debug, Clone)]
 pub struct ThroughputArgs {
@@ -206,37 +209,50 @@ fn duration_for(plots: u64, aircraft: u32, min_s: f64, max_s: f64) -> f64 {
     (plots as f64 / (peer::PLOTS_PER_AIRCRAFT_S * f64::from(aircraft.max(1)))).clamp(min_s, max_s)
 }
 
-/// The integrator's processing cost per plot, in-process.
+/// The integrator's processing cost per plot, in-process. Every scenario lasts
+/// [`COST_DURATION_S`] whatever its size: a random aircraft's flight crosses the traffic
+/// area over the scenario's duration, so a longer scenario spreads a small picture over a
+/// larger area (it would be sparser, hence cheaper per plot, than the large one). Small
+/// pictures are measured over several seeds until about `plots` plots were timed.
 pub fn integrator_cost(aircraft: u32, batching: Batching, plots: u64) -> anyhow::Result<IntegratorCost> {
     let run = RunDir::new("c")?;
-    let duration_s = duration_for(plots, aircraft, 60.0, 900.0) + COST_WARMUP_S;
-    let (_, scenario) = write_bench_scenario(&run.dir, "cost.toml", aircraft, duration_s, batching)?;
-    let stream = MergedStream::of(&scenario)?;
-    let mut tracker = Tracker::new(scenario.sites(), scenario.origin, TrackerConfig::corrected_tight_gate())?;
-    let table = converged_table(&scenario);
-    let timed_from = scenario.start_utc_ns + (COST_WARMUP_S * 1e9) as i64;
-    let batches: Vec<&[Plot]> = stream.batches.iter().map(|(_, b)| b.plots.as_slice()).filter(|p| !p.is_empty()).collect();
-    let split = batches.iter().position(|b| b[0].measured_utc_ns >= timed_from).unwrap_or(batches.len());
-    for b in &batches[..split] {
-        let _ = tracker.process_batch(b, &table);
+    let mut timed = 0u64;
+    let mut associated = 0u64;
+    let mut elapsed = Duration::ZERO;
+    let mut tracks = 0usize;
+    let mut seed = 1u64;
+    while timed < plots && seed <= 64 {
+        let (_, scenario) =
+            peer::write_bench_scenario_seeded(&run.dir, "cost.toml", aircraft, COST_DURATION_S, batching, seed)?;
+        seed += 1;
+        let stream = MergedStream::of(&scenario)?;
+        let mut tracker = Tracker::new(scenario.sites(), scenario.origin, TrackerConfig::corrected_tight_gate())?;
+        let table = converged_table(&scenario);
+        let timed_from = scenario.start_utc_ns + (COST_WARMUP_S * 1e9) as i64;
+        let batches: Vec<&[Plot]> = stream.batches.iter().map(|(_, b)| b.plots.as_slice()).filter(|p| !p.is_empty()).collect();
+        let split = batches.iter().position(|b| b[0].measured_utc_ns >= timed_from).unwrap_or(batches.len());
+        for b in &batches[..split] {
+            let _ = tracker.process_batch(b, &table);
+        }
+        let before = tracker.stats().plots_associated;
+        let start = Instant::now();
+        for b in &batches[split..] {
+            std::hint::black_box(tracker.process_batch(b, &table));
+        }
+        elapsed += start.elapsed();
+        timed += batches[split..].iter().map(|b| b.len() as u64).sum::<u64>();
+        associated += tracker.stats().plots_associated - before;
+        tracks = tracks.max(tracker.track_count());
     }
-    let before = tracker.stats().plots_associated;
-    let timed: u64 = batches[split..].iter().map(|b| b.len() as u64).sum();
     if timed == 0 {
         bail!("no plots after the warm-up");
     }
-    let start = Instant::now();
-    for b in &batches[split..] {
-        std::hint::black_box(tracker.process_batch(b, &table));
-    }
-    let elapsed = start.elapsed();
-    let associated = tracker.stats().plots_associated - before;
     Ok(IntegratorCost {
         aircraft,
         batching: batching_name(batching).into(),
         plots_timed: timed,
         ns_per_plot: elapsed.as_nanos() as f64 / timed as f64,
-        tracks: tracker.track_count(),
+        tracks,
         associated_fraction: associated as f64 / timed as f64,
     })
 }

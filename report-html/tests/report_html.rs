@@ -102,7 +102,7 @@ fn series_count(fig: &boresight_report::Figure, name: &str) -> usize {
 #[test]
 fn the_report_of_a_short_run_has_every_figure_with_its_series() {
     let run = simulate();
-    let report = report_json(&run);
+    let report = report_json(run);
     let position = |id: u64, t: i64| -> Option<PlaneXy> { run.world.truth_at_utc(id, t).map(|s| s.plane) };
     let fusion: Vec<FusionRun> =
         run.targets.iter().map(|(k, t)| FusionRun { key: k, title: titles(k), targets: t }).collect();
@@ -252,7 +252,7 @@ fn the_report_of_a_short_run_has_every_figure_with_its_series() {
 #[test]
 fn a_report_without_truth_or_fusion_still_renders() {
     let run = simulate();
-    let report = report_json(&run);
+    let report = report_json(run);
     let data = ReportData { report: &report, scenario: &run.scenario, calibrator: &run.calibrator, plots: &run.plots, fusion: &[], truth: None };
     let rendered = render(&data).expect("render");
     for f in &rendered.figures {
