@@ -148,6 +148,9 @@ enum Command {
         /// No progress line (there is none anyway when standard error is not a terminal).
         #[arg(long)]
         quiet: bool,
+        /// Also write a report for a person: DIR/index.html and DIR/report.json.
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
     /// Benchmarks: accuracy of the calibrator against the Cramér–Rao bound.
     Bench {
@@ -363,10 +366,10 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             eprintln!("bench accuracy: {seeds} seeds in {:.1} s wall", started.elapsed().as_secs_f64());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Run { config, json, duration, timeout_s, prefix, quiet } => {
+        Command::Run { config, json, duration, timeout_s, prefix, quiet, report } => {
             let deployment = boresight_scenario::deployment::Deployment::from_file(&config)?;
             let timeout = Duration::from_secs_f64(timeout_s.max(1.0));
-            launcher::run_deployment(&deployment, &config, json, duration, timeout, prefix, !quiet)
+            launcher::run_deployment(&deployment, &config, json, duration, timeout, prefix, !quiet, report.as_deref())
         }
         Command::Demo { scenario, json, timeout_s, prefix, quiet, report } => {
             let loaded = load(&scenario)?;

@@ -505,6 +505,7 @@ pub fn run_deployment(
     timeout: Duration,
     prefix: Option<String>,
     progress: bool,
+    report_dir: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
     let recorded = deployment
         .radars
@@ -537,6 +538,10 @@ pub fn run_deployment(
     };
     launch(&plan, prefix, timeout, |r| {
         let report = report::build_run(deployment, &r);
+        if let Some(dir) = report_dir {
+            report::write_run_html(dir, &report, deployment, &r.targets)?;
+            eprintln!("launcher: report written to {}", dir.join("index.html").display());
+        }
         if json {
             println!("{}", serde_json::to_string(&report)?);
         } else {

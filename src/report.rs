@@ -393,3 +393,51 @@ pub fn write_html(
     };
     boresight_report::write_report(dir, &data).map_err(|e| anyhow::anyhow!("writing the report to {}: {e}", dir.display()))
 }
+
+/// `boresight run --report DIR`: the report for a person without truth (no injected values, no
+/// fusion metrics, no air picture: the plots stay in the publishers' processes), from the
+/// calibrator's history and samples and the fused targets.
+pub fn write_run_html(
+    dir: &std::path::Path,
+    report: &RunReport,
+    deployment: &boresight_scenario::deployment::Deployment,
+    targets: &[boresight_wire::Target],
+) -> anyhow::Result<()> {
+    use boresight_report::{FusionRun, ReportData};
+    let start_utc_ns = targets.iter().map(|t| t.time_utc_ns).min().unwrap_or(0);
+    let end_utc_ns = targets.iter().map(|t| t.time_utc_ns).max().unwrap_or(start_utc_ns);
+    // The report's geometry (sites, system plane, time axis) in the form a scenario gives it.
+    let scenario = Scenario {
+        seed: 0,
+        duration_s: ((end_utc_ns - start_utc_ns) as f64 * 1e-9).max(1.0),
+        speed: 0.0,
+        start_utc_ns,
+        batching: Batching::Plot,
+        sectors_per_scan: 32,
+        origin: deployment.origin,
+        radars: deployment
+            .radars
+            .iter()
+            .map(|r| boresight_scenario::RadarSpec {
+                site: r.site.clone(),
+                start_azimuth_deg: 0.0,
+                azimuth_bias_deg: 0.0,
+                range_bias_m: 0.0,
+                p_detect: 1.0,
+            })
+            .collect(),
+        traffic: None,
+        targets: Vec::new(),
+    };
+    let json = serde_json::to_value(report)?;
+    let fusion = [FusionRun { key: "corrected_tight_gate", title: "corrected + tight gate", targets }];
+    let data = ReportData {
+        report: &json,
+        scenario: &scenario,
+        calibrator: &report.processes.calibrator,
+        plots: &[],
+        fusion: &fusion,
+        truth: None,
+    };
+    boresight_report::write_report(dir, &data).map_err(|e| anyhow::anyhow!("writing the report to {}: {e}", dir.display()))
+}

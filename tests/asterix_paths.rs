@@ -111,7 +111,11 @@ fn a_recorded_capture_replays_through_the_pipeline() {
         ),
     );
     let pfx = prefix("pcap");
-    let out = run(&["run", "--config", deploy.to_str().unwrap(), "--json", "--prefix", &pfx], Duration::from_secs(60));
+    let report_dir = dir.join("report");
+    let out = run(
+        &["run", "--config", deploy.to_str().unwrap(), "--json", "--prefix", &pfx, "--report", report_dir.to_str().unwrap()],
+        Duration::from_secs(60),
+    );
     let leftovers = shm_leftovers(&pfx);
     sweep(&pfx);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -122,6 +126,11 @@ fn a_recorded_capture_replays_through_the_pipeline() {
     assert_eq!(r["plots"]["lost"].as_u64(), Some(0));
     // One radar alone cannot be calibrated, and says so.
     assert_eq!(r["radars"][0]["state"], "unobservable", "{r}");
+    // The report for a person is written without truth, too.
+    let html = std::fs::read_to_string(report_dir.join("index.html")).expect("index.html");
+    assert!(html.contains("<svg"), "the report has figures");
+    let report_json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(report_dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report_json["plots"]["published"].as_u64(), Some(18));
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
