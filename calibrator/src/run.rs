@@ -352,32 +352,7 @@ pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRol
 
 fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, resumed: bool, wall_s: f64) -> CalibratorReport {
     let stats = shell.engine.stats();
-    let deg = f64::to_degrees;
-    let radars = shell
-        .engine
-        .estimates()
-        .iter()
-        .map(|e| {
-            let sel = e.selected_estimate();
-            EstimateReport {
-                id: e.radar_id,
-                estimated_azimuth_bias_deg: -deg(sel.correction_rad),
-                estimated_sigma_deg: sel.sigma_rad.is_finite().then(|| deg(sel.sigma_rad)),
-                crlb_sigma_deg: e.crlb_sigma_rad.map(deg),
-                estimator: match e.selected {
-                    EstimatorKind::RunningMean => "running-mean".into(),
-                    EstimatorKind::Weighted => "weighted".into(),
-                },
-                weighted_bias_deg: -deg(e.weighted.correction_rad),
-                weighted_sigma_deg: e.weighted.sigma_rad.is_finite().then(|| deg(e.weighted.sigma_rad)),
-                running_mean_bias_deg: -deg(e.running_mean.correction_rad),
-                running_mean_sigma_deg: e.running_mean.sigma_rad.is_finite().then(|| deg(e.running_mean.sigma_rad)),
-                samples: e.samples_used,
-                samples_rejected: e.samples_rejected,
-                state: e.state.name().into(),
-            }
-        })
-        .collect();
+    let radars = estimate_reports(&shell.engine);
     let own = |v: Vec<(&'static str, u64)>| v.into_iter().map(|(k, n)| (k.to_string(), n)).collect::<Vec<_>>();
     let mut rejected = own(intake.rejected_by_reason());
     rejected.extend(own(stats.plot_rejection_counts()).into_iter().filter(|(_, n)| *n > 0));
