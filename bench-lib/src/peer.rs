@@ -182,6 +182,8 @@ pub struct Peer {
     status: Option<i32>,
     /// User + system CPU seconds, once reaped.
     pub cpu_s: f64,
+    /// CLOCK_MONOTONIC when the child was first seen ended.
+    pub ended_mono_ns: u64,
 }
 
 impl Peer {
@@ -215,7 +217,7 @@ impl Peer {
         });
         // We reap the pid ourselves (wait4, for the CPU time); `child` is only dropped.
         let pid = child.id() as libc::pid_t;
-        Ok(Self { name: name.to_string(), pid, stdout: Some(stdout), status: None, cpu_s: 0.0 })
+        Ok(Self { name: name.to_string(), pid, stdout: Some(stdout), status: None, cpu_s: 0.0, ended_mono_ns: 0 })
     }
 
     pub fn pid(&self) -> libc::pid_t {
@@ -230,6 +232,7 @@ impl Peer {
             let r = unsafe { libc::wait4(self.pid, &mut status, flags, &mut usage) };
             if r == self.pid {
                 self.status = Some(status);
+                self.ended_mono_ns = monotonic_ns();
                 let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
                 self.cpu_s = tv(usage.ru_utime) + tv(usage.ru_stime);
             } else if r < 0 {

@@ -80,7 +80,13 @@ pub fn batching_name(b: Batching) -> &'static str {
 pub struct PipelineRun {
     pub aircraft: u32,
     pub batching: String,
+    /// Plots published over the time from the first send until both consumers were done
+    /// (the last target update received here, the calibrator's exit after its last plot).
     pub plots_per_s: f64,
+    /// The same until the last target update only (the integrator's path).
+    pub integrator_plots_per_s: f64,
+    /// How long the publisher sent (back-pressure paces it to the slowest live consumer).
+    pub publish_s: f64,
     pub zero_loss: bool,
     pub plots_published: u64,
     pub batches_published: u64,
@@ -307,8 +313,15 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
     let subscriber_cpu = thread_cpu_s() - cpu_before;
     let mut outputs = Vec::new();
     let mut cpu_s = Vec::new();
+    let mut calibrator_end_ns = 0;
     for p in &mut peers {
-        let (ok, out) = p.finish(Duration::from_secs(60));
+        // The calibrator orders plots behind the watermarks in memory (its intake takes every
+        // batch at once, so it never holds the publisher back): it may still be working.
+        let grace = if p.name == "calibrator" { deadline } else { Duration::from_secs(60) };
+        let (ok, out) = p.finish(grace);
+        if p.name == "calibrator" {
+            calibrator_end_ns = p.ended_mono_ns;
+        }
         if !ok && failure.is_none() {
             failure = Some(format!("{} failed", p.name));
         }
@@ -327,7 +340,11 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
     let integrator: IntegratorReport = serde_json::from_str(&line(1, "integrator")?).context("integrator's result")?;
     let publisher: PublishReport = serde_json::from_str(&line(2, "publisher")?).context("publisher's result")?;
     let published = publisher.plots_published;
-    let wall_s = last_target_ns.saturating_sub(publisher.first_send_mono_ns) as f64 * 1e-9;
+    // End to end: until the last target update arrived here and the calibrator, the other
+    // consumer, finished the last plot (it exits once every stream ended and was processed).
+    let integrator_s = last_target_ns.saturating_sub(publisher.first_send_mono_ns) as f64 * 1e-9;
+    let wall_s = last_target_ns.max(calibrator_end_ns).saturating_sub(publisher.first_send_mono_ns) as f64 * 1e-9;
+    let publish_s = publisher.last_send_mono_ns.saturating_sub(publisher.first_send_mono_ns) as f64 * 1e-9;
     // Target updates not received: none, or (see `peer::Collected::end_seen`) exactly the
     // final retirement of the tracks alive at the end, lost with the integrator's exit.
     let targets_missing = integrator.target_updates_published.saturating_sub(targets_received);
@@ -347,6 +364,8 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
         aircraft,
         batching: batching_name(batching).into(),
         plots_per_s: if wall_s > 0.0 { published as f64 / wall_s } else { 0.0 },
+        integrator_plots_per_s: if integrator_s > 0.0 { published as f64 / integrator_s } else { 0.0 },
+        publish_s,
         zero_loss,
         plots_published: published,
         batches_published: publisher.batches,
@@ -381,13 +400,13 @@ fn thread_cpu_s() -> f64 {
 pub fn render_text(r: &ThroughputReport) -> String {
     let mut s = format!("throughput end to end, {} s per run, nproc {}\n", r.duration_s, r.nproc);
     s.push_str(&format!(
-        "{:>9} {:>8} {:>14} {:>10} {:>12} {:>10} {:>12} {:>12}\n",
-        "aircraft", "batching", "plots/s", "zero loss", "plots", "replays", "integ µs/pl", "calib µs/pl"
+        "{:>9} {:>8} {:>12} {:>14} {:>10} {:>10} {:>9} {:>12} {:>12}\n",
+        "aircraft", "batching", "plots/s", "integ plots/s", "zero loss", "plots", "wall s", "integ µs/pl", "calib µs/pl"
     ));
     for p in &r.pipeline {
         s.push_str(&format!(
-            "{:>9} {:>8} {:>14.0} {:>10} {:>12} {:>10} {:>12.2} {:>12.2}\n",
-            p.aircraft, p.batching, p.plots_per_s, p.zero_loss, p.plots_published, p.replays, p.integrator_cpu_us_per_plot, p.calibrator_cpu_us_per_plot
+            "{:>9} {:>8} {:>12.0} {:>14.0} {:>10} {:>10} {:>9.1} {:>12.2} {:>12.2}\n",
+            p.aircraft, p.batching, p.plots_per_s, p.integrator_plots_per_s, p.zero_loss, p.plots_published, p.wall_s, p.integrator_cpu_us_per_plot, p.calibrator_cpu_us_per_plot
         ));
     }
     s.push_str("integrator cost per plot, in-process (Tracker::process_batch)\n");

@@ -112,10 +112,22 @@ impl Shell {
         }
     }
 
+    /// Publishes target updates in slices of at most the publisher's first allocation:
+    /// a larger slice makes iceoryx2 map a new segment, which vanishes with this process if
+    /// a subscriber has not opened it yet (the last updates before exit would be lost).
     fn publish(&mut self, targets: &[Target], end_of_stream: bool) -> Result<(), IntegratorRoleError> {
-        if targets.is_empty() && !end_of_stream {
-            return Ok(());
+        let mut chunks: Vec<&[Target]> = targets.chunks(TARGETS_CHUNK).collect();
+        if chunks.is_empty() && end_of_stream {
+            chunks.push(&[]);
         }
+        let last = chunks.len();
+        for (i, chunk) in chunks.into_iter().enumerate() {
+            self.publish_slice(chunk, end_of_stream && i + 1 == last)?;
+        }
+        Ok(())
+    }
+
+    fn publish_slice(&mut self, targets: &[Target], end_of_stream: bool) -> Result<(), IntegratorRoleError> {
         let mut sample =
             self.publisher.loan_slice_uninit(targets.len()).map_err(|e| IntegratorRoleError::Publish(format!("{e:?}")))?;
         self.batch_sequence += 1;
@@ -135,6 +147,9 @@ impl Shell {
         Ok(())
     }
 }
+
+/// Largest target slice published (the publisher's first allocation).
+const TARGETS_CHUNK: usize = boresight_wire::services::qos::TARGETS_INITIAL_SLICE_LEN;
 
 impl PlotSink for Shell {
     fn plots(&mut self, plots: &[Plot]) {

@@ -175,9 +175,20 @@ impl Outlet {
         Ok(true)
     }
 
-    /// Sends one batch (waiting while a consumer is full) and wakes the consumers.
+    /// Sends one batch (waiting while a consumer is full) and wakes the consumers. A batch
+    /// larger than the publisher's first allocation goes out as several slices (each but the
+    /// last with its own newest plot as watermark): a larger slice makes iceoryx2 map a new
+    /// segment, which vanishes with this process if a subscriber has not opened it yet.
     pub fn send(&self, watermark_utc_ns: i64, plots: &[Plot], end_of_stream: bool, stats: &mut PublisherStats) -> Result<(), PublisherError> {
-        send(&self.publisher, &self.notifier, self.radar_id, watermark_utc_ns, plots, end_of_stream, stats)?;
+        let chunk = boresight_wire::services::qos::PLOTS_INITIAL_SLICE_LEN;
+        let mut rest = plots;
+        while rest.len() > chunk {
+            let (head, tail) = rest.split_at(chunk);
+            let head_watermark = head.iter().map(|p| p.measured_utc_ns).max().unwrap_or(watermark_utc_ns);
+            send(&self.publisher, &self.notifier, self.radar_id, head_watermark, head, false, stats)?;
+            rest = tail;
+        }
+        send(&self.publisher, &self.notifier, self.radar_id, watermark_utc_ns, rest, end_of_stream, stats)?;
         stats.stalled_discards = self.stalled_discards.load(Ordering::Relaxed);
         Ok(())
     }
