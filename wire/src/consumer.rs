@@ -15,6 +15,10 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::time::Duration;
 
+/// Plots the deterministic intake holds at most before it stops taking batches of radars
+/// that are ahead of the slowest one.
+pub const MAX_PENDING_PLOTS: usize = 200_000;
+
 /// How accepted plots are handed to the sink.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Delivery {
@@ -227,6 +231,13 @@ impl PlotIntake {
 
     fn drain_one(&mut self, k: usize, sink: &mut impl PlotSink) -> Result<(), ServiceError> {
         loop {
+            // Bounded memory: when many plots wait for a slow radar, a radar that is ahead
+            // stays in its shared-memory queue, whose back-pressure then slows its publisher.
+            if let Some(merge) = &self.merge {
+                if merge.pending() >= MAX_PENDING_PLOTS && merge.is_ahead(k) {
+                    break;
+                }
+            }
             let sample = match self.subscribers[k].1.receive() {
                 Ok(Some(s)) => s,
                 Ok(None) => break,

@@ -142,6 +142,14 @@ impl WatermarkMerge {
         self.progress.iter().filter(|p| !p.ended).map(|p| p.watermark_utc_ns).min().unwrap_or(i64::MAX)
     }
 
+    /// True when radar `radar_index` has promised more than the slowest live radar: its
+    /// plots can only wait here, so a consumer with a full merge may leave them in
+    /// shared memory (back-pressure on that radar) until the others catch up.
+    pub fn is_ahead(&self, radar_index: usize) -> bool {
+        let Some(p) = self.progress.get(radar_index) else { return false };
+        !p.ended && p.watermark_utc_ns > self.min_live_watermark()
+    }
+
     /// Every radar has ended its stream and every plot was released.
     pub fn is_finished(&self) -> bool {
         self.heap.is_empty() && self.progress.iter().all(|p| p.ended)
