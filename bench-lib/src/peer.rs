@@ -844,7 +844,7 @@ impl HopClient {
     pub fn new(prefix: &str, node_name: &str) -> anyhow::Result<Self> {
         let services = Services::open(prefix, node_name)?;
         let plots = services.plots(HOP_RADAR)?;
-        let publisher = services.plot_publisher(&plots, Arc::new(AtomicU64::new(0)))?;
+        let publisher = services.plot_publisher(&plots, Arc::new(AtomicU64::new(0)), Default::default())?;
         let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
         let (pong, pong_ev) = open_pong(&services)?;
         let pongs = pong.subscriber_builder().buffer_size(64).create().map_err(|e| anyhow!("pong subscriber: {e:?}"))?;
@@ -1237,10 +1237,12 @@ fn publish(cfg: &PublishConfig) -> anyhow::Result<PublishReport> {
     let services = Services::open(&cfg.prefix, "bench_publisher")?;
     let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
     let discards = Arc::new(AtomicU64::new(0));
+    // Set before the streams' last batches: those wait for a full consumer, never dropped.
+    let end_of_stream = Arc::new(std::sync::atomic::AtomicBool::new(false));
     let mut ports = Vec::new();
     for id in scenario.radar_ids() {
         let service = services.plots(id)?;
-        let publisher = services.plot_publisher(&service, discards.clone())?;
+        let publisher = services.plot_publisher(&service, discards.clone(), end_of_stream.clone())?;
         ports.push(RadarPort { id, _service: service, publisher, stats: PublisherStats { radar_id: id, ..Default::default() } });
     }
     let mut report = PublishReport::default();
@@ -1320,6 +1322,7 @@ fn publish(cfg: &PublishConfig) -> anyhow::Result<PublishReport> {
             }
         }
     }
+    end_of_stream.store(true, std::sync::atomic::Ordering::Relaxed);
     for port in &mut ports {
         let end = t0 + stream.span_ns * (round as i64 + 1);
         send(&port.publisher, &notifier, port.id, end, &[], true, &mut port.stats)?;

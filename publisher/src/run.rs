@@ -116,6 +116,7 @@ pub struct Outlet {
     publisher: PlotPublisher,
     notifier: boresight_wire::services::Notifier,
     stalled_discards: Arc<AtomicU64>,
+    end_of_stream: Arc<std::sync::atomic::AtomicBool>,
     radar_id: RadarId,
 }
 
@@ -124,9 +125,10 @@ impl Outlet {
         let services = Services::open(prefix, &format!("publisher_{radar_id}"))?;
         let plots = services.plots(radar_id)?;
         let stalled_discards = Arc::new(AtomicU64::new(0));
-        let publisher = services.plot_publisher(&plots, stalled_discards.clone())?;
+        let end_of_stream = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let publisher = services.plot_publisher(&plots, stalled_discards.clone(), end_of_stream.clone())?;
         let notifier = services.notifier(&services.plots_event, PLOTS_SERVICE)?;
-        Ok(Self { services, _plots: plots, publisher, notifier, stalled_discards, radar_id })
+        Ok(Self { services, _plots: plots, publisher, notifier, stalled_discards, end_of_stream, radar_id })
     }
 
     /// Handshake (see `boresight_wire::plot::PlotsReady`): an empty batch at `t0_utc_ns`,
@@ -188,6 +190,7 @@ impl Outlet {
             send(&self.publisher, &self.notifier, self.radar_id, head_watermark, head, false, stats)?;
             rest = tail;
         }
+        self.end_of_stream.store(end_of_stream, Ordering::Relaxed);
         send(&self.publisher, &self.notifier, self.radar_id, watermark_utc_ns, rest, end_of_stream, stats)?;
         stats.stalled_discards = self.stalled_discards.load(Ordering::Relaxed);
         Ok(())

@@ -15,7 +15,6 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
-use std::collections::HashSet;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -62,6 +61,8 @@ pub mod qos {
     pub const TARGETS_MAX_PUBLISHERS: usize = 2;
     /// A subscriber whose full queue has not moved for this long is taken for dead or hung.
     pub const STALLED_RECEIVER_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
+    /// How long the last batch of a stream waits for a full subscriber.
+    pub const END_OF_STREAM_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
     pub const CORRECTIONS_MAX_PUBLISHERS: usize = 2;
 }
 
@@ -225,15 +226,27 @@ impl Services {
 
     /// A plot publisher that waits (never drops) when a subscriber is full, up to
     /// [`qos::STALLED_RECEIVER_TIMEOUT`]: a subscriber that takes nothing for that long is
-    /// taken for dead or hung, and from then on receives only what fits into its queue
-    /// (the rest is discarded for it alone and counted in `stalled_discards`), so one dead
-    /// consumer cannot stop the pipeline.
-    pub fn plot_publisher(&self, plots: &PlotService, stalled_discards: Arc<AtomicU64>) -> Result<PlotPublisher, ServiceError> {
-        let stalled: Mutex<HashSet<u128>> = Mutex::new(HashSet::new());
+    /// taken for dead or hung, and while it stays so (a discard less than a second ago) it
+    /// receives only what fits into its queue (the rest is discarded for it alone and counted
+    /// in `stalled_discards`), so one dead consumer cannot stop the pipeline. A subscriber
+    /// that recovered is waited for again. While `end_of_stream` is set (the stream's last
+    /// batch, without which a consumer never ends) the wait is up to
+    /// [`qos::END_OF_STREAM_TIMEOUT`] and never cut short.
+    pub fn plot_publisher(
+        &self,
+        plots: &PlotService,
+        stalled_discards: Arc<AtomicU64>,
+        end_of_stream: Arc<std::sync::atomic::AtomicBool>,
+    ) -> Result<PlotPublisher, ServiceError> {
+        let stalled: Mutex<std::collections::HashMap<u128, std::time::Instant>> = Mutex::new(Default::default());
         let handler = move |info: &iceoryx2::port::BackpressureInfo| {
             let mut stalled = stalled.lock().unwrap_or_else(|e| e.into_inner());
-            if stalled.contains(&info.receiver_port_id) || info.elapsed_time > qos::STALLED_RECEIVER_TIMEOUT {
-                stalled.insert(info.receiver_port_id);
+            let last = end_of_stream.load(Ordering::Relaxed);
+            let still_stalled = !last
+                && stalled.get(&info.receiver_port_id).is_some_and(|t| t.elapsed() < std::time::Duration::from_secs(1));
+            let limit = if last { qos::END_OF_STREAM_TIMEOUT } else { qos::STALLED_RECEIVER_TIMEOUT };
+            if still_stalled || info.elapsed_time > limit {
+                stalled.insert(info.receiver_port_id, std::time::Instant::now());
                 stalled_discards.fetch_add(1, Ordering::Relaxed);
                 iceoryx2::port::BackpressureAction::DiscardData
             } else {
