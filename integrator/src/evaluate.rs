@@ -79,6 +79,28 @@ pub enum EvaluateError {
     DuplicateAircraft(u64),
 }
 
+/// The scan window and each aircraft's life, or why the inputs are unusable.
+#[allow(clippy::type_complexity)]
+fn checked_inputs(
+    aircraft: &[TruthInterval],
+    config: &EvaluationConfig,
+) -> Result<(i64, BTreeMap<u64, (i64, i64)>), EvaluateError> {
+    let w = config.scan_window_ns;
+    if w <= 0 {
+        return Err(EvaluateError::BadWindow(w));
+    }
+    let mut lives: BTreeMap<u64, (i64, i64)> = BTreeMap::new();
+    for a in aircraft {
+        if a.end_utc_ns < a.start_utc_ns {
+            return Err(EvaluateError::BadInterval(a.truth_id));
+        }
+        if lives.insert(a.truth_id, (a.start_utc_ns, a.end_utc_ns)).is_some() {
+            return Err(EvaluateError::DuplicateAircraft(a.truth_id));
+        }
+    }
+    Ok((w, lives))
+}
+
 /// Computes the metrics of one run (see the module documentation for the exact definitions).
 /// `targets` in the order they were published; `truth(truth_id, t_utc_ns)` gives an aircraft's
 /// true position in the system plane.
@@ -91,22 +113,7 @@ pub fn evaluate<F>(
 where
     F: Fn(u64, i64) -> Option<PlaneXy>,
 {
-    let w = config.scan_window_ns;
-    if w <= 0 {
-        return Err(EvaluateError::BadWindow(w));
-    }
-    let mut lives: BTreeMap<u64, (i64, i64)> = BTreeMap::new();
-    for a in aircraft {
-        if a.end_utc_ns < a.start_utc_ns {
-            return Err(EvaluateError::BadInterval(a.truth_id));
-        }
-        if lives
-            .insert(a.truth_id, (a.start_utc_ns, a.end_utc_ns))
-            .is_some()
-        {
-            return Err(EvaluateError::DuplicateAircraft(a.truth_id));
-        }
-    }
+    let (w, lives) = checked_inputs(aircraft, config)?;
 
     let mut metrics = FusionMetrics::default();
     let mut by_track: BTreeMap<u64, Vec<&Target>> = BTreeMap::new();
@@ -295,19 +302,7 @@ pub fn fusion_events<F>(
 where
     F: Fn(u64, i64) -> Option<PlaneXy>,
 {
-    let w = config.scan_window_ns;
-    if w <= 0 {
-        return Err(EvaluateError::BadWindow(w));
-    }
-    let mut lives: BTreeMap<u64, (i64, i64)> = BTreeMap::new();
-    for a in aircraft {
-        if a.end_utc_ns < a.start_utc_ns {
-            return Err(EvaluateError::BadInterval(a.truth_id));
-        }
-        if lives.insert(a.truth_id, (a.start_utc_ns, a.end_utc_ns)).is_some() {
-            return Err(EvaluateError::DuplicateAircraft(a.truth_id));
-        }
-    }
+    let (w, lives) = checked_inputs(aircraft, config)?;
     let mut by_track: BTreeMap<u64, Vec<&Target>> = BTreeMap::new();
     for t in targets.iter().filter(|t| t.validate().is_ok()) {
         by_track.entry(t.track_id).or_default().push(t);
