@@ -148,6 +148,9 @@ impl Shell {
     }
 }
 
+/// How long the target subscribers get to connect before the first update.
+const TARGET_SUBSCRIBERS_CONNECT: Duration = Duration::from_millis(200);
+
 /// Largest target slice published (the publisher's first allocation).
 const TARGETS_CHUNK: usize = boresight_wire::services::qos::TARGETS_INITIAL_SLICE_LEN;
 
@@ -191,6 +194,14 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         },
         failure: None,
     };
+    // iceoryx2 connects a subscriber lazily (on its next receive), and a sample sent into a
+    // full queue of a subscriber not yet connected is dropped. So before the first update, an
+    // empty slice wakes the target subscribers, which connect on receiving it, and they get
+    // a moment to do so (the radars wait for our plot handshake meanwhile).
+    shell.publish_slice(&[], false)?;
+    if services.node.wait(TARGET_SUBSCRIBERS_CONNECT).is_err() {
+        return Ok(report(&shell, &intake.stats(), IntakeEnd::Terminated, cfg.delivery, started.elapsed().as_secs_f64()));
+    }
     let end = intake.run(&mut shell)?;
     if let Some(e) = shell.failure.take() {
         return Err(e);
