@@ -127,6 +127,13 @@ enum Command {
         cat062_sac: u8,
         #[arg(long, default_value_t = 100)]
         cat062_sic: u8,
+        /// Target consumers that must be connected (handshake) before the first plot is
+        /// taken in; 0: updates go to whoever is connected.
+        #[arg(long, default_value_t = 0)]
+        wait_target_subscribers: usize,
+        /// How long to wait for them, seconds.
+        #[arg(long, default_value_t = 30.0)]
+        wait_timeout_s: f64,
     },
     /// Runs the pipeline on real radar sources (ASTERIX files, pcap, live UDP) described by a
     /// deployment file, and prints the report (without truth).
@@ -324,9 +331,25 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Integrator { common, mode, fusion, gate_probability, wide_gate_m, cat062, cat062_sac, cat062_sic } => {
+        Command::Integrator {
+            common,
+            mode,
+            fusion,
+            gate_probability,
+            wide_gate_m,
+            cat062,
+            cat062_sac,
+            cat062_sic,
+            wait_target_subscribers,
+            wait_timeout_s,
+        } => {
             let (sites, origin) = radars_of(&common)?;
             let mut cfg = boresight_integrator::IntegratorRoleConfig::new(&common.prefix, sites, origin);
+            cfg.wait_target_subscribers = wait_target_subscribers;
+            if !(wait_timeout_s.is_finite() && wait_timeout_s >= 0.0) {
+                anyhow::bail!("--wait-timeout-s must be a non-negative number of seconds, got {wait_timeout_s}");
+            }
+            cfg.wait_timeout = std::time::Duration::from_secs_f64(wait_timeout_s.min(86_400.0));
             cfg.cat062 = cat062.map(|d| (d, cat062_sac, cat062_sic));
             cfg.delivery = match mode {
                 IntegratorMode::Live => boresight_wire::consumer::Delivery::Live,

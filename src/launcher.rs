@@ -246,7 +246,7 @@ pub fn demo(
     let mode = if scenario.speed > 0.0 { "live" } else { "deterministic" };
     let consumers = 2;
     let plan = Plan {
-        integrator_args: vec!["--mode".into(), mode.into()],
+        integrator_args: vec!["--mode".into(), mode.into(), "--wait-target-subscribers".into(), "1".into()],
         publishers: scenario
             .radar_ids()
             .into_iter()
@@ -293,7 +293,7 @@ fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> 
     let services = Services::open(prefix, "launcher")?;
     // The launcher subscribes to the fused targets (for the evaluator and the end-to-end
     // latency) before the integrator starts, so it sees every update.
-    let target_subscriber = services.target_subscriber()?;
+    let mut target_subscriber = services.target_receiver()?;
     let target_listener = services.listener(&services.targets_event, TARGETS_SERVICE)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
@@ -336,7 +336,7 @@ fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> 
             fleet.stop_all();
             return Ok(Outcome::Interrupted);
         }
-        collector.drain(&target_subscriber);
+        collector.drain(&mut target_subscriber);
         progress.update(&collector, &corrections);
         if !publishers_stopped && plan.stop_publishers_after.is_some_and(|d| started.elapsed() >= d) {
             publishers_stopped = true;
@@ -365,7 +365,7 @@ fn run_fleet(plan: &Plan, prefix: &str, timeout: Duration, started: Instant) -> 
         }
     }
 
-    collector.drain(&target_subscriber);
+    collector.drain(&mut target_subscriber);
     progress.clear();
     let mut publishers = Vec::new();
     let mut calibrator = None;
@@ -463,7 +463,7 @@ impl TargetCollector {
         }
     }
 
-    fn drain(&mut self, subscriber: &boresight_wire::services::TargetSubscriber) {
+    fn drain(&mut self, subscriber: &mut boresight_wire::services::TargetReceiver) {
         while let Ok(Some(sample)) = subscriber.receive() {
             let now = monotonic_ns();
             self.ended |= sample.user_header().flags & boresight_wire::TargetHeader::END_OF_STREAM != 0;
@@ -519,7 +519,7 @@ pub fn run_deployment(
     let consumers = 2;
     let plan = Plan {
         radar_args: vec!["--config".into(), config_path.display().to_string()],
-        integrator_args: vec!["--mode".into(), mode.into()],
+        integrator_args: vec!["--mode".into(), mode.into(), "--wait-target-subscribers".into(), "1".into()],
         publishers: deployment
             .radars
             .iter()

@@ -36,9 +36,9 @@ fn fused(prefix: &str, scenario: &str, at_source: bool) -> (Vec<Target>, serde_j
     let mut sample = corrections.loan_slice_uninit(table.len()).expect("loan");
     *sample.user_header_mut() = CorrectionHeader { epoch: 1, published_mono_ns: 1, count: 3, _reserved: 0 };
     sample.write_from_fn(|i| table[i]).send().expect("send");
-    let targets_sub = services.target_subscriber().expect("target subscriber");
+    let mut targets_sub = services.target_receiver().expect("target subscriber");
 
-    let mut integrator = spawn(&["integrator", "--prefix", prefix, "--scenario", scenario, "--mode", "deterministic", "--json"]);
+    let mut integrator = spawn(&["integrator", "--prefix", prefix, "--scenario", scenario, "--mode", "deterministic", "--wait-target-subscribers", "1", "--json"]);
     let mut publishers: Vec<Child> = ["1", "2", "3"]
         .iter()
         .map(|r| {

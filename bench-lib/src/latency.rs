@@ -234,7 +234,7 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
     let (path, scenario) = write_bench_scenario(&run.dir, "latency.toml", args.aircraft, duration_s, Batching::Plot)?;
     let services = Services::open(&run.prefix, "bench_targets")?;
     // Subscribed before the integrator starts, so it sees every update.
-    let subscriber = services.target_subscriber()?;
+    let mut subscriber = services.target_receiver()?;
     let listener = services.listener(&services.targets_event, TARGETS_SERVICE)?;
     let common = ["--prefix".to_string(), run.prefix.clone(), "--json".into(), "--scenario".into(), path.display().to_string()];
     let role_args = |role: &str, extra: &[&str]| -> Vec<String> {
@@ -249,7 +249,7 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
     peers.push(Peer::spawn(
         "integrator",
         &args.exe,
-        &role_args("integrator", &["--mode", "live"]),
+        &role_args("integrator", &["--mode", "live", "--wait-target-subscribers", "1"]),
         args.knobs.placement(kr, cpu, Some(1), false),
     )?);
     let interval_ns = (args.interval_us * 1e3).round().max(1.0) as u64;
@@ -278,7 +278,7 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
     // (radar id, sequence, published, latency) of every target update.
     let mut seen: Vec<(u16, u64, u64, u64)> = Vec::with_capacity(needed as usize + 1024);
     let deadline = Duration::from_secs_f64(needed as f64 * args.interval_us * 1e-6 * 4.0 + 180.0);
-    let collected = peer::collect_targets(&listener, &subscriber, args.knobs.spin, &mut peers, deadline, |now, targets| {
+    let collected = peer::collect_targets(&listener, &mut subscriber, args.knobs.spin, &mut peers, deadline, |now, targets| {
         for t in targets {
             if t.validate().is_ok() && t.status() != Some(TargetStatus::Deleted) && t.newest_plot_published_mono_ns > 0 {
                 seen.push((

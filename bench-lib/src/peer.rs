@@ -748,7 +748,7 @@ pub struct Collected {
 /// integrator ended successfully and nothing more came for a second.
 pub fn collect_targets(
     listener: &Listener,
-    subscriber: &boresight_wire::services::TargetSubscriber,
+    subscriber: &mut boresight_wire::services::TargetReceiver,
     spin: bool,
     peers: &mut [Peer],
     deadline: Duration,

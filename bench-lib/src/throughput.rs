@@ -269,7 +269,7 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
     let duration_s = duration_for(1_000_000, aircraft, 60.0, 300.0);
     let (path, _) = write_bench_scenario(&run.dir, "throughput.toml", aircraft, duration_s, batching)?;
     let services = Services::open(&run.prefix, "bench_targets")?;
-    let subscriber = services.target_subscriber()?;
+    let mut subscriber = services.target_receiver()?;
     let listener = services.listener(&services.targets_event, TARGETS_SERVICE)?;
     let common = ["--prefix".to_string(), run.prefix.clone(), "--json".into(), "--scenario".into(), path.display().to_string()];
     let role_args = |role: &str, extra: &[&str]| -> Vec<String> {
@@ -281,7 +281,7 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
     let free = Placement::default();
     let mut peers = vec![
         Peer::spawn("calibrator", &args.exe, &role_args("calibrator", &[]), free)?,
-        Peer::spawn("integrator", &args.exe, &role_args("integrator", &["--mode", "live"]), free)?,
+        Peer::spawn("integrator", &args.exe, &role_args("integrator", &["--mode", "live", "--wait-target-subscribers", "1"]), free)?,
     ];
     let cfg = PublishConfig {
         prefix: run.prefix.clone(),
@@ -298,7 +298,7 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
     let cpu_before = thread_cpu_s();
     // Track ids seen and deleted: the tracks alive when the streams ended.
     let mut alive = std::collections::HashSet::new();
-    let collected = peer::collect_targets(&listener, &subscriber, false, &mut peers, deadline, |now, targets| {
+    let collected = peer::collect_targets(&listener, &mut subscriber, false, &mut peers, deadline, |now, targets| {
         targets_received += targets.len() as u64;
         for t in targets {
             if t.status() == Some(TargetStatus::Deleted) {

@@ -25,6 +25,11 @@ pub struct IntegratorRoleConfig {
     pub delivery: Delivery,
     /// CAT062 out (`udp://…` or `file:…`), with the SAC/SIC it sends as.
     pub cat062: Option<(String, u8, u8)>,
+    /// Target consumers ([`boresight_wire::services::TargetReceiver`]) that must have
+    /// answered the handshake before the first plot is taken in (0: none, updates go to
+    /// whoever is connected), and how long to wait for them.
+    pub wait_target_subscribers: usize,
+    pub wait_timeout: Duration,
 }
 
 impl IntegratorRoleConfig {
@@ -36,6 +41,8 @@ impl IntegratorRoleConfig {
             tracker: TrackerConfig::corrected_tight_gate(),
             delivery: Delivery::Live,
             cat062: None,
+            wait_target_subscribers: 0,
+            wait_timeout: Duration::from_secs(30),
         }
     }
 }
@@ -52,6 +59,8 @@ pub enum IntegratorRoleError {
     Corrections(String),
     #[error(transparent)]
     Cat062(#[from] crate::cat062_out::Cat062Error),
+    #[error("{have} of {want} target consumers answered after {waited_s:.1} s: start them before the integrator")]
+    NoTargetSubscribers { have: usize, want: usize, waited_s: f64 },
 }
 
 /// What the integrator reports when it ends.
@@ -148,8 +157,49 @@ impl Shell {
     }
 }
 
-/// How long the target subscribers get to connect before the first update.
-const TARGET_SUBSCRIBERS_CONNECT: Duration = Duration::from_millis(200);
+/// Handshake with the target consumers (see [`boresight_wire::TargetsReady`]): an empty
+/// target slice every 50 ms (the service keeps no history, so later subscribers need a
+/// new one) until `want` distinct consumers answered. `Ok(false)`: SIGINT/SIGTERM came first.
+fn target_handshake(
+    services: &Services,
+    shell: &mut Shell,
+    want: usize,
+    timeout: Duration,
+) -> Result<bool, IntegratorRoleError> {
+    if want == 0 {
+        return Ok(true);
+    }
+    let answers = services
+        .targets_ready()?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| IntegratorRoleError::Publish(format!("targets ready subscriber: {e:?}")))?;
+    let mut answered = std::collections::BTreeSet::new();
+    let start = Instant::now();
+    let mut last_hello: Option<Instant> = None;
+    loop {
+        if last_hello.is_none_or(|t| t.elapsed() > Duration::from_millis(50)) {
+            shell.publish_slice(&[], false)?;
+            last_hello = Some(Instant::now());
+        }
+        while let Ok(Some(answer)) = answers.receive() {
+            answered.insert(answer.consumer_id);
+        }
+        if answered.len() >= want {
+            return Ok(true);
+        }
+        if start.elapsed() > timeout {
+            return Err(IntegratorRoleError::NoTargetSubscribers {
+                have: answered.len(),
+                want,
+                waited_s: start.elapsed().as_secs_f64(),
+            });
+        }
+        if services.node.wait(Duration::from_millis(2)).is_err() {
+            return Ok(false);
+        }
+    }
+}
 
 /// Largest target slice published (the publisher's first allocation).
 const TARGETS_CHUNK: usize = boresight_wire::services::qos::TARGETS_INITIAL_SLICE_LEN;
@@ -194,12 +244,8 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         },
         failure: None,
     };
-    // iceoryx2 connects a subscriber lazily (on its next receive), and a sample sent into a
-    // full queue of a subscriber not yet connected is dropped. So before the first update, an
-    // empty slice wakes the target subscribers, which connect on receiving it, and they get
-    // a moment to do so (the radars wait for our plot handshake meanwhile).
-    shell.publish_slice(&[], false)?;
-    if services.node.wait(TARGET_SUBSCRIBERS_CONNECT).is_err() {
+    // The plots publishers wait for our plot handshake meanwhile, so nothing is missed.
+    if !target_handshake(&services, &mut shell, cfg.wait_target_subscribers, cfg.wait_timeout)? {
         return Ok(report(&shell, &intake.stats(), IntakeEnd::Terminated, cfg.delivery, started.elapsed().as_secs_f64()));
     }
     let end = intake.run(&mut shell)?;

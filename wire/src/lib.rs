@@ -32,5 +32,5 @@ pub use correction::{Correction, CorrectionHeader, CorrectionRejection, Correcti
 pub use plot::{Plot, PlotBatchHeader, PlotFlags, PlotRejection};
 pub use radar::{RadarId, RadarSet, RadarSite, SystemOrigin, MAX_RADARS};
 pub use services::{ServiceError, Services};
-pub use target::{Target, TargetHeader, TargetRejection, TargetStatus};
+pub use target::{Target, TargetHeader, TargetRejection, TargetStatus, TargetsReady};
 pub use time::monotonic_ns;

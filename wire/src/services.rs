@@ -10,7 +10,7 @@
 use crate::correction::{Correction, CorrectionHeader};
 use crate::plot::{Plot, PlotBatchHeader, PlotsReady};
 use crate::radar::{RadarId, MAX_RADARS};
-use crate::target::{Target, TargetHeader};
+use crate::target::{Target, TargetHeader, TargetsReady};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -35,6 +35,8 @@ pub fn plots_service_name(radar_id: RadarId) -> String {
 pub const CORRECTIONS_SERVICE: &str = "boresight/corrections";
 /// The integrator's track updates, slices of [`Target`] under a [`TargetHeader`].
 pub const TARGETS_SERVICE: &str = "boresight/targets";
+/// The target consumers' answers to the integrator's handshake ([`TargetsReady`]).
+pub const TARGETS_READY_SERVICE: &str = "boresight/targets/ready";
 
 /// QoS of the services. A service is created by whichever process comes first
 /// with these values; openers require at least them.
@@ -79,6 +81,7 @@ pub enum ServiceError {
     Port { service: &'static str, cause: String },
 }
 
+pub type TargetsReadyService = publish_subscribe::PortFactory<ipc::Service, TargetsReady, ()>;
 pub type ReadyService = publish_subscribe::PortFactory<ipc::Service, PlotsReady, ()>;
 pub type ReadyPublisher = Publisher<ipc::Service, PlotsReady, ()>;
 pub type ReadySubscriber = Subscriber<ipc::Service, PlotsReady, ()>;
@@ -89,6 +92,8 @@ pub type CorrectionPublisher = Publisher<ipc::Service, [Correction], CorrectionH
 pub type CorrectionSubscriber = Subscriber<ipc::Service, [Correction], CorrectionHeader>;
 pub type TargetPublisher = Publisher<ipc::Service, [Target], TargetHeader>;
 pub type TargetSubscriber = Subscriber<ipc::Service, [Target], TargetHeader>;
+pub type TargetsReadyPublisher = Publisher<ipc::Service, TargetsReady, ()>;
+pub type TargetsReadySubscriber = Subscriber<ipc::Service, TargetsReady, ()>;
 pub type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
 pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
 
@@ -294,12 +299,38 @@ impl Services {
             .create()
             .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("{e:?}") })
     }
-    pub fn target_subscriber(&self) -> Result<TargetSubscriber, ServiceError> {
-        self.targets
+    /// A consumer of the fused targets that answers the integrator's handshake
+    /// ([`TargetsReady`]). Create it before the integrator starts, or the first updates are
+    /// not seen (the targets service keeps no history).
+    pub fn target_receiver(&self) -> Result<TargetReceiver, ServiceError> {
+        let subscriber = self
+            .targets
             .subscriber_builder()
             .buffer_size(qos::TARGETS_SUBSCRIBER_BUFFER)
             .create()
-            .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("{e:?}") })
+            .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("{e:?}") })?;
+        let ready = self
+            .targets_ready()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("ready: {e:?}") })?;
+        let consumer_id = (u64::from(std::process::id()) << 32) ^ crate::time::monotonic_ns();
+        Ok(TargetReceiver { subscriber, ready, consumer_id, answered: false })
+    }
+
+    /// The target consumers' "connected" answers to the integrator ([`TargetsReady`]).
+    pub fn targets_ready(&self) -> Result<TargetsReadyService, ServiceError> {
+        self.node
+            .service_builder(&service_name(TARGETS_READY_SERVICE)?)
+            .publish_subscribe::<TargetsReady>()
+            .max_publishers(qos::MAX_SUBSCRIBERS + 2)
+            .max_subscribers(2)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(qos::MAX_SUBSCRIBERS * 4)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| ServiceError::Service { service: TARGETS_READY_SERVICE, cause: format!("{e:?}") })
     }
     pub fn notifier(&self, ev: &event::PortFactory<ipc::Service>, service: &'static str) -> Result<Notifier, ServiceError> {
         ev.notifier_builder()
@@ -326,4 +357,39 @@ pub fn serve_late_joiners(publisher: &CorrectionPublisher) -> Result<(), Service
     publisher
         .update_connections()
         .map_err(|e| ServiceError::Port { service: CORRECTIONS_SERVICE, cause: format!("update connections: {e:?}") })
+}
+
+/// A target subscriber that answers the integrator's handshake: on the first slice it
+/// receives (which proves its connection), it sends one [`TargetsReady`]. Use it in place
+/// of a bare subscriber everywhere targets are consumed.
+pub struct TargetReceiver {
+    subscriber: TargetSubscriber,
+    ready: TargetsReadyPublisher,
+    consumer_id: u64,
+    answered: bool,
+}
+
+pub type TargetSample = iceoryx2::sample::Sample<ipc::Service, [Target], TargetHeader>;
+
+impl TargetReceiver {
+    /// The next target slice, if any (answering the handshake on the first one).
+    pub fn receive(&mut self) -> Result<Option<TargetSample>, ServiceError> {
+        let sample = self
+            .subscriber
+            .receive()
+            .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("receive: {e:?}") })?;
+        if sample.is_some() && !self.answered {
+            let answer = TargetsReady { consumer_id: self.consumer_id };
+            self.answered = match self.ready.loan_uninit() {
+                Ok(s) => s.write_payload(answer).send().is_ok(),
+                Err(_) => false,
+            };
+        }
+        Ok(sample)
+    }
+
+    /// True once this receiver answered the handshake.
+    pub fn answered(&self) -> bool {
+        self.answered
+    }
 }

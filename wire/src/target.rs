@@ -130,3 +130,20 @@ impl Target {
         Ok(())
     }
 }
+
+/// A target consumer's answer to the integrator's first (empty) target slice: "my
+/// subscriber is connected".
+///
+/// Why: as with the plots ([`crate::plot::PlotsReady`]), iceoryx2 0.10 connects a
+/// subscriber lazily and discards a sample sent into the full queue of a subscriber that
+/// has not connected yet, even with back-pressure. An integrator told to wait for N target
+/// consumers (`--wait-target-subscribers`) repeats an empty slice until N distinct
+/// consumers answered, and only then takes plots in; before this, a run under load lost
+/// 1,178 of 23,921 target updates once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("boresight::TargetsReady::v1")]
+pub struct TargetsReady {
+    /// Distinguishes consumers (random per process).
+    pub consumer_id: u64,
+}
