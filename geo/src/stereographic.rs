@@ -186,6 +186,23 @@ impl Stereographic {
         }
     }
 
+    /// Forward projection and the point scale factor there, sharing the conformal latitude
+    /// and its sines (the integrator needs both for every plot): the same values as
+    /// `(project(g), scale_factor_at(g))`.
+    pub fn project_with_scale(&self, g: &Geodetic) -> (PlaneXy, f64) {
+        let (chi, lam) = self.sphere_of_geodetic(g);
+        let (sin_chi, cos_chi) = chi.sin_cos();
+        let (sin_lam, cos_lam) = lam.sin_cos();
+        let denom = 1.0 + self.sin_chi0 * sin_chi + self.cos_chi0 * cos_chi * cos_lam;
+        let k = self.r2_m / denom;
+        let xy = PlaneXy {
+            x_m: k * cos_chi * sin_lam,
+            y_m: k * (self.cos_chi0 * sin_chi - self.sin_chi0 * cos_chi * cos_lam),
+        };
+        let gauss = self.sphere_radius_m() * self.c * cos_chi / (prime_vertical_radius_m(g.lat_rad) * g.lat_rad.cos());
+        (xy, (2.0 / denom) * gauss)
+    }
+
     /// Inverse; the altitude passes through.
     ///
     /// Longitude is wrapped to [−π, π].
@@ -289,6 +306,19 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn projection_with_scale_equals_the_two_separate_calls() {
+        for o in origins() {
+            let s = Stereographic::new(o);
+            for g in ring_points(o) {
+                let (xy, k) = s.project_with_scale(&g);
+                let (want_xy, want_k) = (s.project(&g), s.scale_factor_at(&g));
+                assert!((xy.x_m - want_xy.x_m).abs() < 1e-9 && (xy.y_m - want_xy.y_m).abs() < 1e-9, "{g:?}");
+                assert!((k - want_k).abs() < 1e-14, "{g:?}: {k} vs {want_k}");
+            }
+        }
     }
 
     #[test]

@@ -80,6 +80,9 @@ pub struct TrackerConfig {
     pub assumed_altitude_sigma_m: f64,
     /// `false`: gate against every track (brute force; for tests and benchmarks).
     pub use_spatial_index: bool,
+    /// `false`: predict every candidate before gating, without the cheap exclusion bound of
+    /// [`crate::prefilter`] (which never changes the output; for tests and benchmarks).
+    pub use_prefilter: bool,
 }
 
 /// 0.3°: the size of alignment error the product is built to remove; the σ given to a radar
@@ -124,6 +127,7 @@ impl TrackerConfig {
             assumed_altitude_m: 6_000.0,
             assumed_altitude_sigma_m: 3_000.0,
             use_spatial_index: true,
+            use_prefilter: true,
         }
     }
 

@@ -73,6 +73,13 @@ impl GateScore {
 /// gates: the manoeuvre model's wider gate is what lets a turning aircraft keep its track).
 pub trait Gate {
     fn gate(&self, p: &MeasurementPrediction) -> Option<GateScore>;
+    /// The largest innovation |ν| (metres) this gate can admit when the innovation
+    /// covariance's largest eigenvalue is at most `s_max_eigenvalue_m2` (used to exclude
+    /// candidates before predicting them; infinite when the gate has no such bound).
+    fn max_distance_m(&self, s_max_eigenvalue_m2: f64) -> f64 {
+        let _ = s_max_eigenvalue_m2;
+        f64::INFINITY
+    }
 }
 
 #[cfg(test)]

@@ -38,6 +38,7 @@ pub mod gate;
 pub mod initiator;
 pub mod measurement;
 pub mod predictor;
+pub mod prefilter;
 pub mod spatial_index;
 mod track;
 pub mod tracker;

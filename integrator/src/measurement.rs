@@ -3,8 +3,8 @@
 
 use crate::corrector::CorrectedPlot;
 use boresight_geo::{
-    ground_range_m, meridian_radius_m, prime_vertical_radius_m, Azimuth, Geodetic, LocalFrame,
-    PlaneXy, Polar, Stereographic,
+    ground_range_m, meridian_radius_m, prime_vertical_radius_m, Azimuth, Geodetic,
+    LocalFrame, PlaneXy, Polar, Stereographic,
 };
 use boresight_wire::{RadarId, RadarSite};
 use nalgebra::{Matrix2, Vector2};
@@ -126,13 +126,15 @@ const ELEVATION_ITERATIONS: usize = 4;
 const ELEVATION_TOLERANCE_M: f64 = 1e-4;
 
 impl StereographicMeasurementModel {
+    /// The elevation, and the geodetic point at exactly that elevation when the
+    /// iteration evaluated it last (so `measure` need not convert it again).
     fn elevation_rad(
         &self,
         site: &SiteModel,
         rho: f64,
         azimuth: Azimuth,
         h: f64,
-    ) -> Result<f64, MeasurementError> {
+    ) -> Result<(f64, Option<Geodetic>), MeasurementError> {
         let r_alpha = site.radius_along_m(azimuth);
         let hs = site.geodetic.alt_m;
         let a = r_alpha + hs;
@@ -145,26 +147,31 @@ impl StereographicMeasurementModel {
         }
         let mut el = sin_el.asin();
         let psi = ground_range_m(rho, hs, h, r_alpha).map_or(0.0, |g| g / r_alpha);
+        let mut last = None;
         for _ in 0..ELEVATION_ITERATIONS {
             let p = site.frame.ecef_from_polar(&Polar {
                 slant_range_m: rho,
                 azimuth,
                 elevation_rad: el,
             });
-            let err = p.to_geodetic().alt_m - h;
+            let g = p.to_geodetic();
+            let err = g.alt_m - h;
             if !err.is_finite() {
                 return Err(MeasurementError::NonFinite);
             }
             if err.abs() < ELEVATION_TOLERANCE_M {
+                last = Some(g);
                 break;
             }
             let slope = rho * (el + psi).cos();
             if slope.abs() < 1.0 {
+                last = Some(g);
                 break;
             }
             el -= err / slope;
         }
-        Ok(el.clamp(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2))
+        let clamped = el.clamp(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
+        Ok((clamped, last.filter(|_| clamped == el)))
     }
 }
 
@@ -181,7 +188,7 @@ impl MeasurementModel for StereographicMeasurementModel {
         }
         let azimuth = plot.azimuth;
         let hs = site.geodetic.alt_m;
-        let (h, el, sigma_h) = match altitude_m {
+        let (h, (el, point), sigma_h) = match altitude_m {
             Some(h) => (h, self.elevation_rad(site, rho, azimuth, h)?, 0.0),
             None => match self.elevation_rad(site, rho, azimuth, self.assumed_altitude_m) {
                 Ok(el) => (self.assumed_altitude_m, el, self.assumed_altitude_sigma_m),
@@ -192,18 +199,22 @@ impl MeasurementModel for StereographicMeasurementModel {
                 ),
             },
         };
-        let ecef = site.frame.ecef_from_polar(&Polar {
-            slant_range_m: rho,
-            azimuth,
-            elevation_rad: el,
-        });
-        let geodetic = ecef.to_geodetic();
-        let xy = self.plane.project(&geodetic);
+        let geodetic = match point {
+            Some(g) => g,
+            None => site
+                .frame
+                .ecef_from_polar(&Polar {
+                    slant_range_m: rho,
+                    azimuth,
+                    elevation_rad: el,
+                })
+                .to_geodetic(),
+        };
+        let (xy, k) = self.plane.project_with_scale(&geodetic);
         let z = Vector2::new(xy.x_m, xy.y_m);
 
         // Jacobian (see the type's doc comment).
         let r_alpha = site.radius_along_m(azimuth);
-        let k = self.plane.scale_factor_at(&geodetic);
         let g = ground_range_m(rho, hs, h, r_alpha).unwrap_or(rho);
         let psi = g / r_alpha;
         let (a, b) = (r_alpha + hs, r_alpha + h);

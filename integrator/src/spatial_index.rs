@@ -7,6 +7,32 @@
 
 use boresight_geo::PlaneXy;
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A multiply–rotate hasher for the grid's integer keys (cells, track ids). The standard
+/// SipHash was 5 % of the integrator's time; these keys are small integers the integrator
+/// makes itself, not chosen by a sender.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct IntHasher(u64);
+
+impl Hasher for IntHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+}
+
+type IntMap<K, V> = HashMap<K, V, BuildHasherDefault<IntHasher>>;
 
 /// The role: points with ids; `query` returns exactly the ids within `radius_m` of `center`
 /// (|p − center| ≤ r), in increasing id order.
@@ -32,8 +58,9 @@ type Cell = (i64, i64);
 #[derive(Debug, Clone)]
 pub struct UniformGrid {
     cell_m: f64,
-    cells: HashMap<Cell, Vec<u64>>,
-    points: HashMap<u64, (Option<Cell>, PlaneXy)>,
+    /// Each cell's points with their positions (a query reads them without a lookup).
+    cells: IntMap<Cell, Vec<(u64, PlaneXy)>>,
+    points: IntMap<u64, (Option<Cell>, PlaneXy)>,
     nowhere: Vec<u64>,
 }
 
@@ -47,8 +74,8 @@ impl UniformGrid {
         };
         Self {
             cell_m,
-            cells: HashMap::new(),
-            points: HashMap::new(),
+            cells: IntMap::default(),
+            points: IntMap::default(),
             nowhere: Vec::new(),
         }
     }
@@ -73,7 +100,7 @@ impl SpatialIndex for UniformGrid {
         self.remove(id);
         let cell = self.cell_of(position);
         match cell {
-            Some(c) => self.cells.entry(c).or_default().push(id),
+            Some(c) => self.cells.entry(c).or_default().push((id, position)),
             None => self.nowhere.push(id),
         }
         self.points.insert(id, (cell, position));
@@ -83,17 +110,20 @@ impl SpatialIndex for UniformGrid {
         let Some((cell, _)) = self.points.remove(&id) else {
             return false;
         };
-        let list = match cell {
-            Some(c) => self.cells.get_mut(&c),
-            None => Some(&mut self.nowhere),
-        };
-        if let Some(list) = list {
-            if let Some(i) = list.iter().position(|&x| x == id) {
-                list.swap_remove(i);
+        match cell {
+            Some(c) => {
+                if let Some(list) = self.cells.get_mut(&c) {
+                    if let Some(i) = list.iter().position(|&(x, _)| x == id) {
+                        list.swap_remove(i);
+                    }
+                    if list.is_empty() {
+                        self.cells.remove(&c);
+                    }
+                }
             }
-            if list.is_empty() {
-                if let Some(c) = cell {
-                    self.cells.remove(&c);
+            None => {
+                if let Some(i) = self.nowhere.iter().position(|&x| x == id) {
+                    self.nowhere.swap_remove(i);
                 }
             }
         }
@@ -128,12 +158,10 @@ impl SpatialIndex for UniformGrid {
             Some((lo, hi, cells)) if cells <= self.points.len() as i128 => {
                 for cx in lo.0..=hi.0 {
                     for cy in lo.1..=hi.1 {
-                        if let Some(ids) = self.cells.get(&(cx, cy)) {
-                            for &id in ids {
-                                if let Some((_, p)) = self.points.get(&id) {
-                                    if Self::within(p, &center, r) {
-                                        out.push(id);
-                                    }
+                        if let Some(points) = self.cells.get(&(cx, cy)) {
+                            for (id, p) in points {
+                                if Self::within(p, &center, r) {
+                                    out.push(*id);
                                 }
                             }
                         }

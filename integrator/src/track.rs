@@ -3,6 +3,7 @@
 
 use crate::initiator::{Confirmation, Initiator, MofN};
 use crate::predictor::Predictor;
+use crate::prefilter::MotionBound;
 use crate::types::{dt_s, ImmState, Measurement, PlotOrigin, MODES};
 use crate::updater::{h, inverse_spd, Updater};
 use std::collections::VecDeque;
@@ -62,6 +63,9 @@ pub(crate) struct Track {
     /// Increases at every change of state: entries of the tracker's queues with an older
     /// version are stale.
     pub version: u64,
+    /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
+    /// at every change of state.
+    pub bound: MotionBound,
 }
 
 impl Track {
@@ -82,6 +86,7 @@ impl Track {
             altitude: None,
             mode_s: ModeS::Unknown,
             version: 0,
+            bound: MotionBound::of(&state),
         };
         t.note_identity(&m);
         t

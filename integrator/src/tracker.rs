@@ -43,6 +43,7 @@ use crate::gate::{Gate, GateScore};
 use crate::initiator::{Initiator, MofN, SinglePointInitiator};
 use crate::measurement::{MeasurementModel, SiteModel, StereographicMeasurementModel};
 use crate::predictor::{ImmPredictor, MotionModel, Predictor};
+use crate::prefilter::{MotionBound, MotionLimits};
 use crate::spatial_index::{SpatialIndex, UniformGrid};
 use crate::track::{Filters, Sequencing, Track};
 use crate::types::{Measurement, PlotOrigin, MODES};
@@ -107,6 +108,10 @@ pub struct TrackerStats {
     pub plots_out_of_sequence: u64,
     /// Of those, fused by a retrodicted update (older than the re-run window).
     pub plots_retrodicted: u64,
+    /// Candidate tracks of the spatial index that were predicted and gated exactly, and those
+    /// the cheap bound ([`crate::prefilter`]) excluded without predicting.
+    pub candidates_predicted: u64,
+    pub candidates_excluded: u64,
     /// Accepted plots by correction: corrected here (M7a), at source (M7b), or fused uncorrected.
     pub plots_corrected_central: u64,
     pub plots_corrected_at_source: u64,
@@ -162,6 +167,7 @@ pub struct Tracker {
     clock_utc_ns: i64,
     stats: TrackerStats,
     candidates: Vec<u64>,
+    limits: MotionLimits,
 }
 
 fn check_site(s: &RadarSite) -> Result<(), ConfigError> {
@@ -274,6 +280,12 @@ impl Tracker {
             clock_utc_ns: i64::MIN,
             stats: TrackerStats::default(),
             candidates: Vec::new(),
+            limits: MotionLimits {
+                max_turn_rate_rad_s: config.turn_rate_rad_s.abs(),
+                max_accel_psd_m2_per_s3: config
+                    .quiet_accel_psd_m2_per_s3
+                    .max(config.turn_accel_psd_m2_per_s3),
+            },
             sites: site_models,
             radars,
             config,
@@ -417,10 +429,20 @@ impl Tracker {
             candidates.clear();
             candidates.extend(self.tracks.keys());
         }
+        let r_trace_m2 = m.r[(0, 0)] + m.r[(1, 1)];
+        let gate = &self.gate;
+        let gate_radius_m = |s: f64| g.min(gate.max_distance_m(s));
         for &id in &candidates {
             let Some(track) = self.tracks.get(&id) else {
                 continue;
             };
+            if self.config.use_prefilter
+                && !track.bound.may_admit(&m.z, m.t_utc_ns, r_trace_m2, &self.limits, gate_radius_m)
+            {
+                self.stats.candidates_excluded += 1;
+                continue;
+            }
+            self.stats.candidates_predicted += 1;
             let predicted = track.state_at(m.t_utc_ns, &self.predictor);
             let Some(mps) = self.updater.predict_measurement(&predicted, m) else {
                 continue;
@@ -500,6 +522,9 @@ impl Tracker {
 
     /// Re-indexes a changed track and queues its re-index and deletion checks.
     fn schedule(&mut self, id: u64) {
+        if let Some(track) = self.tracks.get_mut(&id) {
+            track.bound = MotionBound::of(&track.state);
+        }
         let Some(track) = self.tracks.get(&id) else {
             return;
         };

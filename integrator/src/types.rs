@@ -97,7 +97,7 @@ impl ImmState {
 
 /// Where a measurement came from: what the published [`Target`](boresight_wire::Target)
 /// repeats about its newest plot. None of it is used for association.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PlotOrigin {
     pub radar_id: RadarId,
     /// Dense index of the radar in the sorted radar set (bit of `Target::radar_mask`).

@@ -237,6 +237,47 @@ fn the_spatial_index_changes_nothing() {
 }
 
 #[test]
+fn the_prefilter_changes_nothing() {
+    // Sector batches and, with a lagging radar, out-of-sequence single plots.
+    let s = default_scenario(4);
+    let batches = s.batches();
+    let mut singles: Vec<(i64, Plot)> = batches
+        .iter()
+        .flatten()
+        .map(|p| (p.measured_utc_ns + if p.radar_id == 2 { 1_500_000_000 } else { 0 }, *p))
+        .collect();
+    singles.sort_by_key(|(arrival, p)| (*arrival, p.radar_id, p.sequence));
+    let singles: Vec<Vec<Plot>> = singles.into_iter().map(|(_, p)| vec![p]).collect();
+    let t = table(&s);
+    for config in [
+        TrackerConfig::corrected_tight_gate(),
+        TrackerConfig::uncorrected_tight_gate(),
+        TrackerConfig::uncorrected_wide_gate(5.0 * NM),
+    ] {
+        for input in [&batches, &singles] {
+            let (fast, st) = run(&s, config.clone(), input, &t);
+            let exact = TrackerConfig {
+                use_prefilter: false,
+                ..config.clone()
+            };
+            let (slow, st_slow) = run(&s, exact, input, &t);
+            assert_eq!(fast, slow);
+            assert_eq!(st_slow.candidates_excluded, 0);
+            assert_eq!(
+                st.candidates_predicted + st.candidates_excluded,
+                st_slow.candidates_predicted
+            );
+            // Not vacuous: the bound excludes candidates of the tight gates (how many depends
+            // on the density; `boresight bench throughput` reports the cost it saves). The
+            // 5 NM window reaches as far as the index itself.
+            if matches!(config.gate, boresight_integrator::GateConfig::ChiSquare { .. }) {
+                assert!(st.candidates_excluded > 0, "{st:?}");
+            }
+        }
+    }
+}
+
+#[test]
 fn live_order_single_plots_with_a_lagging_radar_are_fused_out_of_sequence() {
     // Live mode: every plot on its own, radar 2's plots arriving 1.5 s late.
     let s = default_scenario(5);

@@ -26,6 +26,10 @@ impl Gate for ChiSquareGate {
         let score = GateScore::of(p);
         (score.mahalanobis2 <= self.threshold).then_some(score)
     }
+    /// νᵀS⁻¹ν ≥ |ν|²/λ_max(S), so d² ≤ γ needs |ν| ≤ √(γ λ_max).
+    fn max_distance_m(&self, s_max_eigenvalue_m2: f64) -> f64 {
+        (self.threshold * s_max_eigenvalue_m2.max(0.0)).sqrt()
+    }
 }
 
 #[cfg(test)]

@@ -16,6 +16,9 @@ impl Gate for WindowGate {
         let score = GateScore::of(p);
         (score.distance_m <= self.window_m).then_some(score)
     }
+    fn max_distance_m(&self, _s_max_eigenvalue_m2: f64) -> f64 {
+        self.window_m
+    }
 }
 
 #[cfg(test)]
