@@ -116,6 +116,11 @@ pub struct PipelineDetails {
     /// CPU seconds of each process over the run.
     pub cpu_s: Vec<(String, f64)>,
     pub wall_s: f64,
+    /// The pipeline's latency in two stages: the plot's publication → the integrator's
+    /// publication of the target slice holding it (hop 1 + the integrator's work), and that
+    /// → this subscriber's receipt (hop 2).
+    pub plot_to_integrator_publish: LatencySummary,
+    pub integrator_publish_to_receipt: LatencySummary,
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -275,10 +280,10 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
     place_self(&self_place);
     placement.push(("target subscriber".into(), placement_text(self_place.fifo_priority.is_some(), if self_place.cpu.is_some() { 1 } else { peer::nproc() })));
 
-    // (radar id, sequence, published, latency) of every target update.
-    let mut seen: Vec<(u16, u64, u64, u64)> = Vec::with_capacity(needed as usize + 1024);
+    // (radar id, sequence, published, latency, integrator's publish time) of every target update.
+    let mut seen: Vec<(u16, u64, u64, u64, u64)> = Vec::with_capacity(needed as usize + 1024);
     let deadline = Duration::from_secs_f64(needed as f64 * args.interval_us * 1e-6 * 4.0 + 180.0);
-    let collected = peer::collect_targets(&listener, &mut subscriber, args.knobs.spin, &mut peers, deadline, |now, targets| {
+    let collected = peer::collect_targets(&listener, &mut subscriber, args.knobs.spin, &mut peers, deadline, |now, integrator_published, targets| {
         for t in targets {
             if t.validate().is_ok() && t.status() != Some(TargetStatus::Deleted) && t.newest_plot_published_mono_ns > 0 {
                 seen.push((
@@ -286,6 +291,7 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
                     t.newest_plot_sequence,
                     t.newest_plot_published_mono_ns,
                     now.saturating_sub(t.newest_plot_published_mono_ns).max(1),
+                    integrator_published,
                 ));
             }
         }
@@ -314,10 +320,14 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
     let publisher: PublishReport = serde_json::from_str(&parse_line(2, "publisher")?).context("publisher's result")?;
 
     let mut hist = histogram();
+    let (mut to_integrator_out, mut to_receipt) = (histogram(), histogram());
     let mut distinct = HashSet::with_capacity(seen.len());
-    for &(radar, seq, published, latency) in &seen {
+    for &(radar, seq, published, latency, integrator_published) in &seen {
         if published >= publisher.first_measured_mono_ns && distinct.insert((radar, seq)) {
             let _ = hist.record(latency);
+            let residence = integrator_published.saturating_sub(published).max(1);
+            let _ = to_integrator_out.record(residence);
+            let _ = to_receipt.record((published + latency).saturating_sub(integrator_published).max(1));
         }
     }
     let received = distinct.len() as u64;
@@ -343,6 +353,8 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
             placement,
             cpu_s,
             wall_s: started.elapsed().as_secs_f64(),
+            plot_to_integrator_publish: LatencySummary::of(&to_integrator_out),
+            integrator_publish_to_receipt: LatencySummary::of(&to_receipt),
         },
     ))
 }
@@ -361,13 +373,19 @@ pub fn render_text(r: &LatencyReport) -> String {
         r.knobs.nproc, r.knobs.affinity, r.knobs.realtime, r.knobs.spin
     ));
     s.push_str(&format!("{:<14} {:>9} {:>9} {:>9} {:>9} {:>10} {:>9}\n", "", "p50", "p90", "p99", "p99.9", "max", "samples"));
-    for (name, h) in [("iceoryx2_hop", &r.iceoryx2_hop), ("udp_hop", &r.udp_hop), ("pipeline", &r.pipeline)] {
+    let p = &r.details.pipeline;
+    for (name, h) in [
+        ("iceoryx2_hop", &r.iceoryx2_hop),
+        ("udp_hop", &r.udp_hop),
+        ("pipeline", &r.pipeline),
+        (" to integrator out", &p.plot_to_integrator_publish),
+        (" then to receipt", &p.integrator_publish_to_receipt),
+    ] {
         s.push_str(&format!(
             "{name:<14} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>9}\n",
             h.p50, h.p90, h.p99, h.p999, h.max, h.samples
         ));
     }
-    let p = &r.details.pipeline;
     s.push_str(&format!(
         "pipeline: {} aircraft, {} radars, one plot every {} µs; {} of {} measured plots came back ({} missing); integrator lost {}, calibrator lost {}\n",
         p.aircraft, p.radars, p.interval_us, p.plots_received, p.plots_measured, p.plots_missing, p.integrator_lost, p.calibrator_lost

@@ -744,7 +744,7 @@ pub struct Collected {
 }
 
 /// The benchmarks' subscriber of the fused targets: hands every received batch to
-/// `on_batch(receipt mono ns, targets)` until the integrator's end of stream, or until the
+/// `on_batch(receipt mono ns, the integrator's publish time of the batch, targets)` until the integrator's end of stream, or until the
 /// integrator ended successfully and nothing more came for a second.
 pub fn collect_targets(
     listener: &Listener,
@@ -752,7 +752,7 @@ pub fn collect_targets(
     spin: bool,
     peers: &mut [Peer],
     deadline: Duration,
-    mut on_batch: impl FnMut(u64, &[boresight_wire::Target]),
+    mut on_batch: impl FnMut(u64, u64, &[boresight_wire::Target]),
 ) -> anyhow::Result<Collected> {
     struct Watch<'a> {
         peers: &'a mut [Peer],
@@ -779,7 +779,7 @@ pub fn collect_targets(
                     eprintln!("bench: end of stream received");
                 }
                 w.batches += 1;
-                on_batch(now, sample.payload());
+                on_batch(now, sample.user_header().published_mono_ns, sample.payload());
             }
             w.end_seen |= ended;
             Ok((any, if ended { Flow::Done } else { Flow::Continue }))

@@ -298,7 +298,7 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
     let cpu_before = thread_cpu_s();
     // Track ids seen and deleted: the tracks alive when the streams ended.
     let mut alive = std::collections::HashSet::new();
-    let collected = peer::collect_targets(&listener, &mut subscriber, false, &mut peers, deadline, |now, targets| {
+    let collected = peer::collect_targets(&listener, &mut subscriber, false, &mut peers, deadline, |now, _published, targets| {
         targets_received += targets.len() as u64;
         for t in targets {
             if t.status() == Some(TargetStatus::Deleted) {
