@@ -121,6 +121,11 @@ pub struct PipelineDetails {
     /// → this subscriber's receipt (hop 2).
     pub plot_to_integrator_publish: LatencySummary,
     pub integrator_publish_to_receipt: LatencySummary,
+    /// The integrator's own split of its part (its report, over the whole run with the
+    /// warm-up): plot publication → taken in, taken in → updates sent.
+    pub integrator_arrival_us: boresight_integrator::run::Percentiles,
+    pub integrator_processing_us: boresight_integrator::run::Percentiles,
+    pub integrator_tracking_us: boresight_integrator::run::Percentiles,
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -353,6 +358,9 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(LatencySumma
             placement,
             cpu_s,
             wall_s: started.elapsed().as_secs_f64(),
+            integrator_arrival_us: integrator.arrival_us,
+            integrator_processing_us: integrator.processing_us,
+            integrator_tracking_us: integrator.tracking_us,
             plot_to_integrator_publish: LatencySummary::of(&to_integrator_out),
             integrator_publish_to_receipt: LatencySummary::of(&to_receipt),
         },
@@ -381,6 +389,12 @@ pub fn render_text(r: &LatencyReport) -> String {
         (" to integrator out", &p.plot_to_integrator_publish),
         (" then to receipt", &p.integrator_publish_to_receipt),
     ] {
+        s.push_str(&format!(
+            "{name:<14} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>9}\n",
+            h.p50, h.p90, h.p99, h.p999, h.max, h.samples
+        ));
+    }
+    for (name, h) in [(" integrator: arrival", &p.integrator_arrival_us), (" integrator: work", &p.integrator_processing_us), (" of it tracking", &p.integrator_tracking_us)] {
         s.push_str(&format!(
             "{name:<14} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>9}\n",
             h.p50, h.p90, h.p99, h.p999, h.max, h.samples

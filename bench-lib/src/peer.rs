@@ -713,11 +713,11 @@ pub fn serve<S>(
             last = Instant::now();
         }
         let left = tick.saturating_sub(last.elapsed()).max(Duration::from_micros(100));
+        let mut woke = false;
         let r = waitset
             .wait_and_process_once_with_timeout(
                 |_| {
-                    // Consume the events (they coalesce); `drain` reads the data.
-                    let _ = listener.try_wait(|_| {});
+                    woke = true;
                     CallbackProgression::Continue
                 },
                 left,
@@ -725,6 +725,19 @@ pub fn serve<S>(
             .map_err(|e| anyhow!("wait: {e:?}"))?;
         if matches!(r, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
             return Ok(false);
+        }
+        if woke {
+            // The pipeline's wake-up path (`boresight_wire::consumer`): the data first, then
+            // the events consumed (two system calls off the measured path); the drain at the
+            // top of the loop reads what came in between.
+            let (any, flow) = drain(state)?;
+            if flow == Flow::Done {
+                return Ok(true);
+            }
+            if any {
+                last = Instant::now();
+            }
+            let _ = listener.try_wait(|_| {});
         }
     }
 }

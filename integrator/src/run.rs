@@ -87,7 +87,40 @@ pub struct IntegratorReport {
     pub correction_tables_received: u64,
     pub corrections_rejected: u64,
     pub cat062: Option<crate::cat062_out::Cat062Stats>,
+    /// Per plot batch, µs: from the newest plot's publication to the integrator taking it
+    /// (the hop, plus any queueing), and from taking it to its target updates being sent
+    /// (correction lookup, tracking, publication).
+    pub arrival_us: Percentiles,
+    pub processing_us: Percentiles,
+    /// Of the processing, the tracker's share alone (placement, gating, association, update).
+    pub tracking_us: Percentiles,
     pub wall_s: f64,
+}
+
+/// p50/p90/p99/p99.9/max of a histogram, microseconds.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    #[serde(rename = "p99.9")]
+    pub p999: f64,
+    pub max: f64,
+    pub samples: u64,
+}
+
+impl Percentiles {
+    pub fn of(h: &hdrhistogram::Histogram<u64>) -> Self {
+        let us = |q: f64| h.value_at_quantile(q) as f64 / 1e3;
+        Self { p50: us(0.5), p90: us(0.9), p99: us(0.99), p999: us(0.999), max: h.max() as f64 / 1e3, samples: h.len() }
+    }
+}
+
+/// 1 ns .. 10 min at 3 significant digits.
+fn latency_histogram() -> hdrhistogram::Histogram<u64> {
+    hdrhistogram::Histogram::new_with_bounds(1, 600_000_000_000, 3).unwrap_or_else(|_| {
+        hdrhistogram::Histogram::new(3).unwrap_or_else(|_| unreachable!("3 significant digits are valid"))
+    })
 }
 
 struct Shell {
@@ -101,6 +134,9 @@ struct Shell {
     tables_received: u64,
     cat062: Option<crate::cat062_out::Cat062Output>,
     failure: Option<IntegratorRoleError>,
+    arrival_ns: hdrhistogram::Histogram<u64>,
+    processing_ns: hdrhistogram::Histogram<u64>,
+    tracking_ns: hdrhistogram::Histogram<u64>,
 }
 
 impl Shell {
@@ -209,11 +245,19 @@ impl PlotSink for Shell {
         if self.failure.is_some() {
             return;
         }
+        let taken = monotonic_ns();
+        let newest_published = plots.iter().map(|p| p.published_mono_ns).max().unwrap_or(0);
+        if newest_published > 0 && newest_published <= taken {
+            let _ = self.arrival_ns.record((taken - newest_published).max(1));
+        }
         self.poll_corrections();
+        let tracking = monotonic_ns();
         let targets = self.tracker.process_batch(plots, &self.table);
+        let _ = self.tracking_ns.record(monotonic_ns().saturating_sub(tracking).max(1));
         if let Err(e) = self.publish(&targets, false) {
             self.failure = Some(e);
         }
+        let _ = self.processing_ns.record(monotonic_ns().saturating_sub(taken).max(1));
     }
 }
 
@@ -243,6 +287,9 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
             None => None,
         },
         failure: None,
+        arrival_ns: latency_histogram(),
+        processing_ns: latency_histogram(),
+        tracking_ns: latency_histogram(),
     };
     // The plots publishers wait for our plot handshake meanwhile, so nothing is missed.
     if !target_handshake(&services, &mut shell, cfg.wait_target_subscribers, cfg.wait_timeout)? {
@@ -297,6 +344,9 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, delivery: Deliver
         correction_tables_received: shell.tables_received,
         corrections_rejected: shell.table.stats().rejected_total(),
         cat062: shell.cat062.as_ref().map(|o| o.stats),
+        arrival_us: Percentiles::of(&shell.arrival_ns),
+        processing_us: Percentiles::of(&shell.processing_ns),
+        tracking_us: Percentiles::of(&shell.tracking_ns),
         wall_s,
     }
 }

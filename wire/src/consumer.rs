@@ -194,28 +194,29 @@ impl PlotIntake {
             if self.all_ended() && self.merge.as_ref().is_none_or(|m| m.is_finished()) {
                 return Ok(IntakeEnd::AllStreamsEnded);
             }
-            let mut failure = None;
+            let mut woke = false;
             let result = waitset.wait_and_process_once_with_timeout(
                 |id| {
-                    if id.has_event_from(&guard) {
-                        // Consume the events (they coalesce); the drain above reads the data.
-                        if let Err(e) = listener.try_wait(|_| {}) {
-                            failure = Some(format!("{e:?}"));
-                        }
-                    }
+                    woke |= id.has_event_from(&guard);
                     CallbackProgression::Continue
                 },
                 self.tick,
             );
-            if let Some(cause) = failure {
-                return Err(ServiceError::Port { service: PLOTS_SERVICE, cause });
-            }
             match result {
                 Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
                     return Ok(IntakeEnd::Terminated)
                 }
                 Ok(_) => {}
                 Err(e) => return Err(ServiceError::Port { service: PLOTS_SERVICE, cause: format!("wait: {e:?}") }),
+            }
+            if woke {
+                // Latency: the plots first, then the events consumed (they coalesce; two
+                // system calls, ~1–2 µs on a VM, that need not delay the plot). The drain at
+                // the top of the loop reads whatever came in between, so nothing waits for
+                // a later event.
+                self.drain(sink)?;
+                sink.flush();
+                listener.try_wait(|_| {}).map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("{e:?}") })?;
             }
         }
     }
