@@ -1,7 +1,8 @@
 //! Criterion benchmarks of boresight's kernels (issue 5, item 3), so that regressions show:
 //! range intersection (M1–M5, the calibrator's `intersection` module, on the WGS-84 earth
 //! and as plane constructions), one update of each bias estimator, one IMM predict + gate +
-//! update in the integrator, and the wire validation every consumer runs on every plot.
+//! update in the integrator, the wire validation every consumer runs on every plot, and the
+//! whole calibrator engine per synchronized sample on the default scenario's simulated stream.
 
 use boresight_calibrator::earth::SiteGeometry;
 use boresight_calibrator::estimator::{
@@ -11,18 +12,20 @@ use boresight_calibrator::intersection::{
     intersect_circles, m2_extend, m3_midpoint, m4_incenter, m5_midpoint_of_incenters, reference_point, Circle,
 };
 use boresight_calibrator::sync::SampleMeasurement;
-use boresight_calibrator::IntersectionConfig;
+use boresight_calibrator::{Calibrator, CalibratorConfig, IntersectionConfig};
 use boresight_geo::{Ecef, PlaneXy, Stereographic};
 use boresight_integrator::gate::{ChiSquareGate, Gate};
 use boresight_integrator::predictor::{ImmPredictor, MotionModel, Predictor};
 use boresight_integrator::updater::{ImmKalmanUpdater, Updater};
 use boresight_integrator::{GaussianState, ImmState, Measurement, PlotOrigin};
+use boresight_publisher::simulator::{SimulatedRadar, World};
 use boresight_scenario::Scenario;
 use boresight_wire::plot::PlotOrderCheck;
 use boresight_wire::{Plot, PlotBatchHeader, PlotFlags, RadarSet};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 struct Earth {
     plane: Stereographic,
@@ -191,5 +194,41 @@ fn wire_validation(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(kernels, range_intersection, estimators, gate_and_update, wire_validation);
+/// The calibrator engine (validation, synchronization, M1–M6, gates, both estimators and the
+/// CRLB) on the default scenario's first 300 s of simulated plots, all radars merged in
+/// measurement-time order as the role feeds them: the time per synchronized sample formed
+/// (plots that complete no sample are included in it).
+fn calibrator_engine(c: &mut Criterion) {
+    let mut s = Scenario::embedded_default();
+    s.duration_s = s.duration_s.min(300.0);
+    let world = World::from_scenario(&s);
+    let mut plots: Vec<Plot> =
+        s.radars.iter().flat_map(|spec| SimulatedRadar::new(spec).plots(&world, s.seed)).collect();
+    plots.sort_by_key(|p| (p.measured_utc_ns, p.radar_id, p.sequence));
+    let run = || {
+        let mut cal = Calibrator::new(s.sites(), s.origin, CalibratorConfig::default()).expect("default configuration");
+        for p in &plots {
+            let _ = cal.process_plot(black_box(p));
+        }
+        cal.flush();
+        cal
+    };
+    let samples = run().stats().samples_formed.max(1);
+    let mut g = c.benchmark_group("calibrator_engine");
+    g.sample_size(10);
+    g.bench_function(format!("calibrator engine per sample ({samples} samples, {} plots)", plots.len()), |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                let start = Instant::now();
+                black_box(run());
+                total += start.elapsed();
+            }
+            total / samples as u32
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(kernels, range_intersection, estimators, gate_and_update, wire_validation, calibrator_engine);
 criterion_main!(kernels);

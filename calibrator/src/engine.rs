@@ -256,6 +256,8 @@ pub struct Calibrator {
     sample_log: SampleLog,
     /// Where the sample being processed lies, once known (handed from `process_sample` to the log).
     log_point: Option<LogPoint>,
+    /// The residual gate's χ² thresholds computed so far (derived from the configuration, not persisted).
+    chi2: Chi2Cache,
 }
 
 impl Calibrator {
@@ -303,6 +305,7 @@ impl Calibrator {
             stats: CalibratorStats { plots_lost: vec![0; n], ..Default::default() },
             sample_log: SampleLog::default(),
             log_point: None,
+            chi2: Chi2Cache::default(),
             config,
             sites,
             origin,
@@ -491,7 +494,7 @@ impl Calibrator {
         let predicted = self.sync.predict_reference(s.key, s.t_ns, max_age_ns);
         let rp = reference_point(&s.members, s.altitude_m, &self.geometry, &self.plane, predicted, &cfg.intersection)?;
         self.stats.rules[rp.rule.index()] += 1;
-        let q_xy = self.plane.project(&rp.q.to_geodetic());
+        let q_xy = self.plane.project(&rp.q_surface.geodetic);
         self.log_point = Some(LogPoint { xy: q_xy, at_q: true, crossing_angle_rad: Some(rp.crossing_angle_rad) });
         if rp.crossing_angle_rad < cfg.min_crossing_angle_deg.to_radians() {
             return Err(SampleRejection::LowCrossingAngle);
@@ -504,7 +507,7 @@ impl Calibrator {
             if !(m6.abs() <= cfg.max_correction_rad) {
                 return Err(SampleRejection::ImplausibleCorrection);
             }
-            let (range_gradient, azimuth_gradient) = site.gradients_at(&q);
+            let (range_gradient, azimuth_gradient) = site.gradients_at_surface(&rp.q_surface);
             observations.push(RadarObservation {
                 radar_index: m.radar_index,
                 contributes: rp.contributing.contains(&m.radar_index),
@@ -526,7 +529,7 @@ impl Calibrator {
             });
             if warm {
                 if let Some((d2, dof)) = self.weighted.normalized_residual(&sample, &sol.estimate) {
-                    if d2 > chi2_quantile(dof, cfg.residual_gate.probability) {
+                    if d2 > self.chi2.quantile(dof, cfg.residual_gate.probability) {
                         return Err(SampleRejection::ResidualGate);
                     }
                 }
@@ -536,7 +539,6 @@ impl Calibrator {
         let decay = cfg.forgetting.decay(dt_s);
         self.running_mean.update(&sample, decay);
         self.weighted.update(&sample, decay);
-        let q_plane = self.plane.project(&q.to_geodetic());
         let crlb_radars: Vec<CrlbRadar> = s
             .members
             .iter()
@@ -550,7 +552,7 @@ impl Calibrator {
                 }
             })
             .collect();
-        self.crlb.update(&q_plane, &crlb_radars);
+        self.crlb.update(&q_xy, &crlb_radars);
         self.last_sample_ns = Some(self.last_sample_ns.map_or(s.t_ns, |t| t.max(s.t_ns)));
         if rp.decided {
             self.sync.record_reference(s.key, s.t_ns, &q);
@@ -731,6 +733,31 @@ impl SampleLog {
 impl Default for SampleLog {
     fn default() -> Self {
         Self::with_capacity(SAMPLE_LOG_USED, SAMPLE_LOG_REJECTED)
+    }
+}
+
+/// [`chi2_quantile`] by (degrees of freedom, probability), computed once: its bisection
+/// costs microseconds, and the residual gate asks for the same one or two values on every
+/// sample.
+#[derive(Debug, Clone, Default)]
+struct Chi2Cache {
+    /// (dof, probability's bits, quantile).
+    entries: Vec<(usize, u64, f64)>,
+}
+
+impl Chi2Cache {
+    /// At most this many entries (the gate uses two); beyond, values are computed each time.
+    const CAPACITY: usize = 8;
+
+    fn quantile(&mut self, dof: usize, p: f64) -> f64 {
+        if let Some(&(_, _, q)) = self.entries.iter().find(|e| e.0 == dof && e.1 == p.to_bits()) {
+            return q;
+        }
+        let q = chi2_quantile(dof, p);
+        if self.entries.len() < Self::CAPACITY {
+            self.entries.push((dof, p.to_bits(), q));
+        }
+        q
     }
 }
 

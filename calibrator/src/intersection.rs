@@ -29,11 +29,11 @@
 //! [`m2_extend`], [`m3_midpoint`], [`m4_incenter`], [`m5_midpoint_of_incenters`])
 //! are pure plane geometry, so each can be checked on a constructed figure.
 
-use boresight_geo::{ground_range_m, Ecef, PlaneXy, Stereographic};
+use boresight_geo::{ground_range_m, Ecef, Geodetic, PlaneXy, Stereographic};
 use serde::{Deserialize, Serialize};
 
 use crate::config::IntersectionConfig;
-use crate::earth::{crossing_angle_rad, solve_ranges_at_altitude, SiteGeometry, TangentPlane};
+use crate::earth::{crossing_angle_at, solve_ranges_on_surface, SiteGeometry, SurfacePoint, TangentPlane};
 use crate::sync::SampleMeasurement;
 
 /// A range circle in a plane: centre (the site), radius (the range) and the
@@ -339,6 +339,9 @@ pub enum IntersectionFailure {
 pub struct ReferencePoint {
     /// Q, ECEF, at the sample's altitude.
     pub q: Ecef,
+    /// Q with its geodetic coordinates and tangent axes (`q_surface.ecef == q`), so that
+    /// the correction and gradient stage need no ECEF → geodetic conversion.
+    pub q_surface: SurfacePoint,
     pub rule: Rule,
     /// Radar indices that contributed to Q (M6 is computed for these).
     pub contributing: Vec<usize>,
@@ -354,17 +357,19 @@ pub struct ReferencePoint {
 /// One pair's exact outcome.
 #[derive(Debug, Clone, Copy)]
 enum PairOutcome {
-    Decided(Ecef, Rule, Option<f64>),
-    Undecidable(Ecef, Ecef),
+    Decided(SurfacePoint, Rule, Option<f64>),
+    Undecidable(SurfacePoint, SurfacePoint),
 }
 
 /// Per member: the site, the slant range, and the measured position at the altitude.
 struct Member<'a> {
     site: &'a SiteGeometry,
-    plane: &'a Stereographic,
     radar_index: usize,
     slant_range_m: f64,
-    measured: Ecef,
+    measured: SurfacePoint,
+    /// Conformal latitude of the measured position on the system plane's sphere, radians
+    /// (starts the inverse projection of the pair's plane points, which lie nearby).
+    measured_chi_rad: f64,
     circle: Circle,
 }
 
@@ -377,6 +382,9 @@ struct Member<'a> {
 /// pair of a three-radar sample has no point (M2 beyond its maximum x), the sample
 /// falls back to the two-radar rules (M1–M3) on the remaining pair with the largest
 /// crossing angle at its point.
+///
+/// `sites` must have been built for `plane` ([`SiteGeometry::new`]): the fast inverse
+/// projection uses the plane constants they keep.
 pub fn reference_point(
     members: &[SampleMeasurement],
     altitude_m: f64,
@@ -388,44 +396,42 @@ pub fn reference_point(
     if !(2..=3).contains(&members.len()) || !altitude_m.is_finite() {
         return Err(IntersectionFailure::Degenerate);
     }
-    let mut ms = Vec::with_capacity(members.len());
-    for m in members {
+    let get = |k: usize| {
+        let m = &members[k];
         let site = sites.get(m.radar_index).ok_or(IntersectionFailure::Degenerate)?;
-        ms.push(member(site, m, altitude_m, plane)?);
+        member(site, m, altitude_m, plane)
+    };
+    let (ma, mb) = (get(0)?, get(1)?);
+    if members.len() == 2 {
+        let outcome = pair_on_earth(&ma, &mb, altitude_m, predicted, config)?;
+        return Ok(two_radar_point(&ma, &mb, outcome, altitude_m));
     }
-    let pair = |i: usize, j: usize| pair_on_earth(&ms[i], &ms[j], altitude_m, predicted, config);
-    if ms.len() == 2 {
-        let outcome = pair(0, 1)?;
-        return Ok(two_radar_point(&ms[0], &ms[1], outcome, altitude_m));
-    }
+    let mc = get(2)?;
+    let ms = [&ma, &mb, &mc];
     let pairs = [(0usize, 1usize), (1, 2), (2, 0)];
-    let outcomes: Vec<Result<PairOutcome, IntersectionFailure>> =
-        pairs.iter().map(|&(i, j)| pair(i, j)).collect();
-    if outcomes.iter().all(Result::is_ok) {
-        let alts: Vec<Vec<Ecef>> = outcomes
-            .iter()
-            .flatten()
-            .map(|o| match *o {
-                PairOutcome::Decided(p, _, _) => vec![p],
-                PairOutcome::Undecidable(p, q) => vec![p, q],
-            })
-            .collect();
-        let undecidable = alts.iter().filter(|a| a.len() == 2).count();
-        let tangent = TangentPlane::at(&alts[0][0]);
-        let xy: Vec<Vec<PlaneXy>> = alts.iter().map(|a| a.iter().map(|p| tangent.xy(p)).collect()).collect();
-        let q_xy = incenter_over_alternatives(&xy[0], &xy[1], &xy[2]).ok_or(IntersectionFailure::Degenerate)?;
-        let q = tangent.point(&q_xy, altitude_m);
+    let outcomes = pairs.map(|(i, j)| pair_on_earth(ms[i], ms[j], altitude_m, predicted, config));
+    if let [Ok(o0), Ok(o1), Ok(o2)] = outcomes {
+        // Each pair's one or two points (M4, or M5 for an undecidable pair).
+        let alternatives = |o: PairOutcome| match o {
+            PairOutcome::Decided(p, _, _) => ([p, p], 1usize),
+            PairOutcome::Undecidable(p, q) => ([p, q], 2),
+        };
+        let alts = [alternatives(o0), alternatives(o1), alternatives(o2)];
+        let undecidable = alts.iter().filter(|a| a.1 == 2).count();
+        let tangent = TangentPlane::at_surface(&alts[0].0[0]);
+        let xy = alts.map(|(ps, _)| ps.map(|p| tangent.xy(&p.ecef)));
+        let q_xy = incenter_over_alternatives(&xy[0][..alts[0].1], &xy[1][..alts[1].1], &xy[2][..alts[2].1])
+            .ok_or(IntersectionFailure::Degenerate)?;
+        let q = tangent.surface_point(&q_xy, altitude_m);
         let rule = match undecidable {
             0 => Rule::M4Incenter,
             1 => Rule::M5MidpointOfIncenters,
             _ => Rule::M5MeanOfIncenters,
         };
-        let crossing = pairs
-            .iter()
-            .map(|&(i, j)| crossing_angle_rad(&q, ms[i].site, ms[j].site))
-            .fold(0.0, f64::max);
+        let crossing = pairs.iter().map(|&(i, j)| crossing_angle_at(&q, ms[i].site, ms[j].site)).fold(0.0, f64::max);
         return Ok(ReferencePoint {
-            q,
+            q: q.ecef,
+            q_surface: q,
             rule,
             contributing: ms.iter().map(|m| m.radar_index).collect(),
             crossing_angle_rad: crossing,
@@ -439,7 +445,7 @@ pub fn reference_point(
     for (&(i, j), outcome) in pairs.iter().zip(outcomes) {
         match outcome {
             Ok(o) => {
-                let rp = two_radar_point(&ms[i], &ms[j], o, altitude_m);
+                let rp = two_radar_point(ms[i], ms[j], o, altitude_m);
                 if best.as_ref().is_none_or(|b| rp.crossing_angle_rad > b.crossing_angle_rad) {
                     best = Some(rp);
                 }
@@ -452,35 +458,49 @@ pub fn reference_point(
     best.ok_or(first_err.unwrap_or(IntersectionFailure::Degenerate))
 }
 
+/// A member's measured position and plane circle. The circle's radius is the ground
+/// range times the projection's mean point scale along the radius (Simpson: site,
+/// midpoint, measured position); the site's scale is kept with the site, the other two
+/// are evaluated with the site's conformal-sphere constants from latitudes known nearby
+/// ([`crate::conformal`]), equal to `Stereographic::scale_factor` to rounding.
 fn member<'a>(
     site: &'a SiteGeometry,
     m: &SampleMeasurement,
     altitude_m: f64,
-    plane: &'a Stereographic,
+    plane: &Stereographic,
 ) -> Result<Member<'a>, IntersectionFailure> {
     let measured = site
-        .position_at_altitude(m.slant_range_m, m.azimuth(), altitude_m)
+        .locate_at_altitude(m.slant_range_m, m.azimuth(), altitude_m)
         .map_err(|_| IntersectionFailure::Unreachable)?;
     let ground = ground_range_m(m.slant_range_m, site.geodetic.alt_m, altitude_m, site.earth_radius_m)
         .map_err(|_| IntersectionFailure::Unreachable)?;
-    // Mean point scale along the radius (Simpson): the plane radius of the circle.
-    let measured_xy = plane.project(&measured.to_geodetic());
+    let cs = &site.conformal;
+    let measured_xy = plane.project(&measured.geodetic);
+    let sphere_measured = cs.sphere_of_plane(&measured_xy);
+    let measured_chi_rad = sphere_measured.chi_rad();
+    let k_measured = cs.scale_factor_with(&measured_xy, &sphere_measured, measured.geodetic.lat_rad);
     let mid = PlaneXy {
         x_m: 0.5 * (site.plane.x_m + measured_xy.x_m),
         y_m: 0.5 * (site.plane.y_m + measured_xy.y_m),
     };
-    let k = (plane.scale_factor(&site.plane) + 4.0 * plane.scale_factor(&mid) + plane.scale_factor(&measured_xy))
-        / 6.0;
-    let k_site = plane.scale_factor(&site.plane);
+    let sphere_mid = cs.sphere_of_plane(&mid);
+    let chi_mid = sphere_mid.chi_rad();
+    // φ − χ varies slowly: its mean over the two ends starts the midpoint's latitude within 1e-6 rad.
+    let lat_offset = 0.5
+        * ((site.geodetic.lat_rad - site.conformal_lat_rad) + (measured.geodetic.lat_rad - measured_chi_rad));
+    let (sin_lat_mid, cos_lat_mid) = cs.lat_of_sphere(&sphere_mid, chi_mid + lat_offset);
+    let k_mid = cs.scale_factor_sin_cos(&mid, &sphere_mid, sin_lat_mid, cos_lat_mid);
+    let k = (site.plane_scale + 4.0 * k_mid + k_measured) / 6.0;
+    let k_site = site.plane_scale;
     if !(ground.is_finite() && k.is_finite()) {
         return Err(IntersectionFailure::Degenerate);
     }
     Ok(Member {
         site,
-        plane,
         radar_index: m.radar_index,
         slant_range_m: m.slant_range_m,
         measured,
+        measured_chi_rad,
         circle: Circle { centre: site.plane, radius_m: ground * k, sigma_m: site.sigma_range_m * k_site },
     })
 }
@@ -495,9 +515,9 @@ fn pair_on_earth(
 ) -> Result<PairOutcome, IntersectionFailure> {
     let sites = [a.site, b.site];
     let ranges = [a.slant_range_m, b.slant_range_m];
-    let plane = |xy: &PlaneXy| xy_start(a, xy);
-    let refine = |weights: [f64; 2], start: Ecef| {
-        solve_ranges_at_altitude(&sites, &ranges, &weights, altitude_m, &start)
+    let plane = |xy: &PlaneXy| xy_start(a, xy, altitude_m);
+    let refine = |weights: [f64; 2], start: Geodetic| {
+        solve_ranges_on_surface(&sites, &ranges, &weights, altitude_m, &start)
             .map_err(|_| IntersectionFailure::Degenerate)
     };
     let root_weights = [1.0 / a.site.sigma_range_m, 1.0 / b.site.sigma_range_m];
@@ -511,12 +531,12 @@ fn pair_on_earth(
             let (q0, _) = refine(root_weights, plane(&p0))?;
             let (q1, _) = refine(root_weights, plane(&p1))?;
             // Both starts fell onto one point: the exact loci only touch.
-            if q0.distance_m(&q1) < 1e-3 {
+            if q0.ecef.distance_m(&q1.ecef) < 1e-3 {
                 return Ok(PairOutcome::Decided(q0, Rule::M1Tangent, None));
             }
-            let tp = TangentPlane::at(&q0);
-            let cands = [tp.xy(&q0), tp.xy(&q1)];
-            let measured = [tp.xy(&a.measured), tp.xy(&b.measured)];
+            let tp = TangentPlane::at_surface(&q0);
+            let cands = [tp.xy(&q0.ecef), tp.xy(&q1.ecef)];
+            let measured = [tp.xy(&a.measured.ecef), tp.xy(&b.measured.ecef)];
             let pred = predicted.map(|p| tp.xy(&p));
             Ok(match m1_adopt(&cands, &measured, pred, config.m3_decision_ratio) {
                 M1Adoption::Adopted { index, by } => {
@@ -540,8 +560,8 @@ fn pair_on_earth(
             let m2_weights = [1.0 / a.site.sigma_range_m.sqrt(), 1.0 / b.site.sigma_range_m.sqrt()];
             let (q, _) = refine(m2_weights, plane(&ext.point))?;
             let x = 0.5
-                * ((q.distance_m(&a.site.ecef) - a.slant_range_m).abs() / a.site.sigma_range_m
-                    + (q.distance_m(&b.site.ecef) - b.slant_range_m).abs() / b.site.sigma_range_m);
+                * ((q.ecef.distance_m(&a.site.ecef) - a.slant_range_m).abs() / a.site.sigma_range_m
+                    + (q.ecef.distance_m(&b.site.ecef) - b.slant_range_m).abs() / b.site.sigma_range_m);
             if !(x <= config.m2_max_x) {
                 return Err(IntersectionFailure::NoIntersection);
             }
@@ -554,9 +574,10 @@ fn pair_on_earth(
     }
 }
 
-/// The ECEF starting point of a plane point (the refinement sets the altitude).
-fn xy_start(a: &Member, xy: &PlaneXy) -> Ecef {
-    a.plane.unproject(xy, a.measured.to_geodetic().alt_m).to_ecef()
+/// The geodetic starting point of a plane point (`Stereographic::unproject`, with the
+/// latitude iteration started from member `a`'s measured position, which is near).
+fn xy_start(a: &Member, xy: &PlaneXy, altitude_m: f64) -> Geodetic {
+    a.site.conformal.unproject_near(xy, altitude_m, a.measured.geodetic.lat_rad, a.measured_chi_rad)
 }
 
 /// A pair's outcome as a two-radar reference point (M1–M3).
@@ -564,20 +585,25 @@ fn two_radar_point(a: &Member, b: &Member, outcome: PairOutcome, altitude_m: f64
     let (q, rule, decided, m2_x) = match outcome {
         PairOutcome::Decided(q, rule, x) => (q, rule, true, x),
         PairOutcome::Undecidable(q0, q1) => {
-            let tp = TangentPlane::at(&q0);
-            let mid = m3_midpoint(&tp.xy(&q0), &tp.xy(&q1));
-            (tp.point(&mid, altitude_m), Rule::M3Midpoint, false, None)
+            let tp = TangentPlane::at_surface(&q0);
+            let mid = m3_midpoint(&tp.xy(&q0.ecef), &tp.xy(&q1.ecef));
+            (tp.surface_point(&mid, altitude_m), Rule::M3Midpoint, false, None)
         }
     };
     ReferencePoint {
-        q,
+        q: q.ecef,
+        q_surface: q,
         rule,
         contributing: vec![a.radar_index, b.radar_index],
-        crossing_angle_rad: crossing_angle_rad(&q, a.site, b.site),
+        crossing_angle_rad: crossing_angle_at(&q, a.site, b.site),
         decided,
         m2_x,
     }
 }
+
+#[cfg(test)]
+#[path = "intersection_reference.rs"]
+mod reference;
 
 #[cfg(test)]
 mod tests {
@@ -715,5 +741,131 @@ mod tests {
         // its weight is the short opposite side, so Q stays near the two that agree.
         let q = m4_incenter(&xy(0.0, 5000.0), &xy(10.0, 0.0), &xy(-10.0, 0.0));
         assert!(q.distance_m(&xy(0.0, 0.0)) < 20.0, "{q:?}");
+    }
+
+    /// The fast pipeline against the one it replaced ([`reference`]), on random noisy
+    /// samples (fixed seed): 2–3 radars up to 400 km apart, aircraft 0–13 km high, range
+    /// noise, M2 misses, azimuth biases, with and without a track prediction. Same rule,
+    /// same rejections, Q within a millimetre.
+    #[test]
+    fn fast_pipeline_matches_the_reference() {
+        use boresight_geo::{Enu, LocalFrame};
+        use boresight_wire::RadarSite;
+        use rand::{Rng, SeedableRng};
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0xb0e5_0003);
+        let origin_g = Geodetic::from_degrees(52.0, 5.0, 0.0);
+        let plane = Stereographic::new(origin_g);
+        let origin = LocalFrame::new(origin_g);
+        let cfg = IntersectionConfig::default();
+        let noise = Normal::new(0.0, 1.0).unwrap();
+        let (mut worst_m, mut compared, mut rejected, mut differ) = (0.0_f64, 0, 0, 0);
+        let (mut worst_roots_m, mut worst_m2_gradient) = (0.0_f64, 0.0_f64);
+        let mut rules = [0usize; Rule::ALL.len()];
+        for k in 0..6000 {
+            let count = 2 + k % 2;
+            let sites: Vec<SiteGeometry> = (0..count)
+                .map(|i| {
+                    let (a, d) = (rng.random::<f64>() * std::f64::consts::TAU, 200e3 * rng.random::<f64>().sqrt());
+                    let g = origin.geodetic_from_enu(&Enu { east_m: d * a.sin(), north_m: d * a.cos(), up_m: 0.0 });
+                    let site = RadarSite {
+                        id: i as u16 + 1,
+                        name: String::new(),
+                        lat_deg: g.lat_deg(),
+                        lon_deg: g.lon_deg(),
+                        alt_m: 800.0 * rng.random::<f64>(),
+                        sigma_range_m: 30.0 + 40.0 * rng.random::<f64>(),
+                        sigma_azimuth_rad: 0.08_f64.to_radians(),
+                        scan_period_s: 4.0,
+                        max_range_m: 450e3,
+                    };
+                    SiteGeometry::new(i, &site, &plane).unwrap()
+                })
+                .collect();
+            let alt_m = 13_000.0 * rng.random::<f64>();
+            let (e, n) = (300e3 * (rng.random::<f64>() - 0.5), 300e3 * (rng.random::<f64>() - 0.5));
+            let mut truth = origin.geodetic_from_enu(&Enu { east_m: e, north_m: n, up_m: 0.0 });
+            truth.alt_m = alt_m;
+            let t = truth.to_ecef();
+            let offset = if k % 4 == 0 { 6.0 * (rng.random::<f64>() - 0.5) } else { 0.0 };
+            let members: Vec<SampleMeasurement> = sites
+                .iter()
+                .map(|s| {
+                    let p = s.polar_of(&t);
+                    SampleMeasurement {
+                        radar_index: s.index,
+                        slant_range_m: p.slant_range_m + s.sigma_range_m * (offset + noise.sample(&mut rng)),
+                        azimuth_rad: p.azimuth.radians()
+                            + (0.5 * (rng.random::<f64>() - 0.5) + 0.08 * noise.sample(&mut rng)).to_radians(),
+                        interpolated: false,
+                        gap_s: 0.0,
+                    }
+                })
+                .collect();
+            let predicted = (k % 3 == 0).then(|| {
+                origin
+                    .geodetic_from_enu(&Enu {
+                        east_m: e + 300.0 * noise.sample(&mut rng),
+                        north_m: n + 300.0 * noise.sample(&mut rng),
+                        up_m: 0.0,
+                    })
+                    .to_ecef()
+            });
+            let fast = reference_point(&members, alt_m, &sites, &plane, predicted, &cfg);
+            let exact = reference::reference_point_reference(&members, alt_m, &sites, &plane, predicted, &cfg);
+            match (fast, exact) {
+                (Ok(f), Ok(x)) => {
+                    if f.rule != x.rule {
+                        // Only where a decision sits on its boundary (to ~1e-9 of a radius).
+                        differ += 1;
+                        continue;
+                    }
+                    let d = f.q.distance_m(&x.q);
+                    if matches!(f.rule, Rule::M2Apart | Rule::M2Nested) {
+                        // M2's minimum is flat along the touching loci (curvature ~ w²·f/ρ): the
+                        // reference's line search compares costs and cannot place it better than
+                        // ~1 cm there; the fast path ends on the gradient. Compare the gradients.
+                        let grad = |q: &SurfacePoint| {
+                            let [east, north, _] = q.axes;
+                            let (mut g1, mut g2) = (0.0, 0.0);
+                            for (s, m) in sites.iter().zip(&members) {
+                                let dv = crate::earth::sub(&q.ecef, &s.ecef);
+                                let rho = crate::earth::norm(dv);
+                                let wf = (rho - m.slant_range_m) / s.sigma_range_m;
+                                g1 += wf * crate::earth::dot(dv, east) / rho;
+                                g2 += wf * crate::earth::dot(dv, north) / rho;
+                            }
+                            g1.hypot(g2)
+                        };
+                        let (gf, gx) = (grad(&f.q_surface), grad(&x.q_surface));
+                        worst_m2_gradient = worst_m2_gradient.max(gf);
+                        assert!(gf <= gx.max(1e-9), "{k}: gradient {gf} vs the reference's {gx}");
+                    } else if f.rule != Rule::M4Incenter {
+                        worst_roots_m = worst_roots_m.max(d);
+                    }
+                    worst_m = worst_m.max(d);
+                    assert!(d < 1e-3, "{k}: {d} m, {:?}", f.rule);
+                    assert_eq!((f.contributing, f.decided), (x.contributing, x.decided));
+                    // Q moved by d changes the angle by ~d / range.
+                    assert!((f.crossing_angle_rad - x.crossing_angle_rad).abs() < 1e-8, "{k}: {d} {:?} {} {}", f.rule, f.crossing_angle_rad, x.crossing_angle_rad);
+                    assert!(f.m2_x.zip(x.m2_x).is_none_or(|(a, b)| (a - b).abs() < 1e-6));
+                    assert_eq!(f.m2_x.is_some(), x.m2_x.is_some());
+                    assert!(f.q_surface.ecef == f.q && (f.q.to_geodetic().alt_m - alt_m).abs() < 1e-6);
+                    rules[f.rule.index()] += 1;
+                    compared += 1;
+                }
+                (Err(a), Err(b)) => {
+                    assert_eq!(a, b, "{k}");
+                    rejected += 1;
+                }
+                (f, x) => panic!("{k}: {f:?} vs {x:?}"),
+            }
+        }
+        eprintln!(
+            "fast pipeline: {compared} reference points (by rule {rules:?}), {rejected} rejected alike, \
+             {differ} with another rule; worst difference {worst_m:.3e} m (M1/M3 {worst_roots_m:.3e} m), \
+             worst M2 gradient {worst_m2_gradient:.1e}"
+        );
+        assert!(compared > 4000 && differ == 0 && worst_m < 1e-3 && worst_roots_m < 1e-6, "{compared} {differ} {worst_m}");
     }
 }
