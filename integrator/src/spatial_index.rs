@@ -55,18 +55,30 @@ type Cell = (i64, i64);
 /// them; when that square spans more cells than there are points, it scans the points instead,
 /// so a query never costs more than a brute-force pass. Non-finite positions are kept in a
 /// list that every query returns (the gate then decides), so nothing is lost.
+///
+/// Each point may carry a payload `P` stored beside it in its cell, which a query can test
+/// without looking the point up elsewhere ([`UniformGrid::query_where`]): the tracker keeps
+/// each track's gating bound there, so the candidates its bound excludes cost no more than
+/// reading the cell (most candidates; on a cold cache a lookup per candidate was microseconds).
 #[derive(Debug, Clone)]
-pub struct UniformGrid {
+pub struct UniformGrid<P: Copy = ()> {
     cell_m: f64,
-    /// Each cell's points with their positions (a query reads them without a lookup).
-    cells: IntMap<Cell, Vec<(u64, PlaneXy)>>,
-    points: IntMap<u64, (Option<Cell>, PlaneXy)>,
+    /// Each cell's points with their positions and payloads.
+    cells: IntMap<Cell, Vec<(u64, PlaneXy, P)>>,
+    points: IntMap<u64, (Option<Cell>, PlaneXy, P)>,
     nowhere: Vec<u64>,
 }
 
-impl UniformGrid {
+impl UniformGrid<()> {
     /// `cell_m` must be positive and finite (the tracker's config validation guarantees it).
     pub fn new(cell_m: f64) -> Self {
+        Self::with_payload(cell_m)
+    }
+}
+
+impl<P: Copy> UniformGrid<P> {
+    /// A grid whose points carry a `P` (see the type's documentation).
+    pub fn with_payload(cell_m: f64) -> Self {
         let cell_m = if cell_m.is_finite() && cell_m > 0.0 {
             cell_m
         } else {
@@ -93,27 +105,26 @@ impl UniformGrid {
         let (dx, dy) = (p.x_m - center.x_m, p.y_m - center.y_m);
         dx * dx + dy * dy <= radius_m * radius_m
     }
-}
 
-impl SpatialIndex for UniformGrid {
-    fn insert(&mut self, id: u64, position: PlaneXy) {
-        self.remove(id);
+    /// Inserts or moves `id` to `position` with its payload.
+    pub fn insert_with(&mut self, id: u64, position: PlaneXy, payload: P) {
+        self.remove_point(id);
         let cell = self.cell_of(position);
         match cell {
-            Some(c) => self.cells.entry(c).or_default().push((id, position)),
+            Some(c) => self.cells.entry(c).or_default().push((id, position, payload)),
             None => self.nowhere.push(id),
         }
-        self.points.insert(id, (cell, position));
+        self.points.insert(id, (cell, position, payload));
     }
 
-    fn remove(&mut self, id: u64) -> bool {
-        let Some((cell, _)) = self.points.remove(&id) else {
+    pub fn remove_point(&mut self, id: u64) -> bool {
+        let Some((cell, _, _)) = self.points.remove(&id) else {
             return false;
         };
         match cell {
             Some(c) => {
                 if let Some(list) = self.cells.get_mut(&c) {
-                    if let Some(i) = list.iter().position(|&(x, _)| x == id) {
+                    if let Some(i) = list.iter().position(|&(x, _, _)| x == id) {
                         list.swap_remove(i);
                     }
                     if list.is_empty() {
@@ -130,7 +141,9 @@ impl SpatialIndex for UniformGrid {
         true
     }
 
-    fn query(&self, center: PlaneXy, radius_m: f64, out: &mut Vec<u64>) {
+    /// The ids within `radius_m` of `center` whose payload `keep` accepts (points with a
+    /// non-finite position are returned untested), in increasing id order.
+    pub fn query_where(&self, center: PlaneXy, radius_m: f64, mut keep: impl FnMut(&P) -> bool, out: &mut Vec<u64>) {
         out.clear();
         out.extend_from_slice(&self.nowhere);
         let r = if radius_m.is_nan() {
@@ -159,8 +172,8 @@ impl SpatialIndex for UniformGrid {
                 for cx in lo.0..=hi.0 {
                     for cy in lo.1..=hi.1 {
                         if let Some(points) = self.cells.get(&(cx, cy)) {
-                            for (id, p) in points {
-                                if Self::within(p, &center, r) {
+                            for (id, p, payload) in points {
+                                if Self::within(p, &center, r) && keep(payload) {
                                     out.push(*id);
                                 }
                             }
@@ -169,8 +182,8 @@ impl SpatialIndex for UniformGrid {
                 }
             }
             _ => {
-                for (&id, (cell, p)) in &self.points {
-                    if cell.is_some() && Self::within(p, &center, r) {
+                for (&id, (cell, p, payload)) in &self.points {
+                    if cell.is_some() && Self::within(p, &center, r) && keep(payload) {
                         out.push(id);
                     }
                 }
@@ -178,7 +191,18 @@ impl SpatialIndex for UniformGrid {
         }
         out.sort_unstable();
     }
+}
 
+impl<P: Copy + Default> SpatialIndex for UniformGrid<P> {
+    fn insert(&mut self, id: u64, position: PlaneXy) {
+        self.insert_with(id, position, P::default());
+    }
+    fn remove(&mut self, id: u64) -> bool {
+        self.remove_point(id)
+    }
+    fn query(&self, center: PlaneXy, radius_m: f64, out: &mut Vec<u64>) {
+        self.query_where(center, radius_m, |_| true, out);
+    }
     fn len(&self) -> usize {
         self.points.len()
     }
@@ -192,7 +216,7 @@ mod tests {
     fn brute(points: &[(u64, PlaneXy)], c: PlaneXy, r: f64) -> Vec<u64> {
         let mut v: Vec<u64> = points
             .iter()
-            .filter(|(_, p)| UniformGrid::within(p, &c, r))
+            .filter(|(_, p)| UniformGrid::<()>::within(p, &c, r))
             .map(|(id, _)| *id)
             .collect();
         v.sort_unstable();

@@ -52,6 +52,9 @@ pub(crate) struct Track {
     /// Plots in measurement-time order with the posterior after each; the last posterior is
     /// `state` (except after a retrodicted update, which has no place in the list).
     history: VecDeque<HistoryEntry>,
+    /// (measurement time, radar index) of each entry of `history`, in the same order: the
+    /// scan period and radar mask read this compact copy, not the 600-byte entries.
+    history_radars: VecDeque<(i64, usize)>,
     /// Nothing has been trimmed: the first entry is the plot that started the track.
     history_complete: bool,
     pub plot_count: u32,
@@ -66,6 +69,12 @@ pub(crate) struct Track {
     /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
     /// at every change of state.
     pub bound: MotionBound,
+    /// The tracker's queues (see `tracker::Due`): when the track is due for re-indexing, and
+    /// the due times of its live entries in the re-index and deletion queues (`i64::MAX`:
+    /// none).
+    pub reindex_due_utc_ns: i64,
+    pub queued_reindex_utc_ns: i64,
+    pub queued_delete_utc_ns: i64,
 }
 
 impl Track {
@@ -80,6 +89,7 @@ impl Track {
                 meas: m,
                 posterior: state,
             }]),
+            history_radars: VecDeque::from([(m.t_utc_ns, m.origin.radar_index)]),
             history_complete: true,
             plot_count: 1,
             newest: m.origin,
@@ -87,6 +97,9 @@ impl Track {
             mode_s: ModeS::Unknown,
             version: 0,
             bound: MotionBound::of(&state),
+            reindex_due_utc_ns: i64::MAX,
+            queued_reindex_utc_ns: i64::MAX,
+            queued_delete_utc_ns: i64::MAX,
         };
         t.note_identity(&m);
         t
@@ -100,8 +113,8 @@ impl Track {
             return predictor.predict(&self.state, t_utc_ns);
         }
         let k = self
-            .history
-            .partition_point(|e| e.meas.t_utc_ns <= t_utc_ns);
+            .history_radars
+            .partition_point(|&(t, _)| t <= t_utc_ns);
         let base = if k >= 1 {
             &self.history[k - 1].posterior
         } else if self.history_complete {
@@ -125,12 +138,13 @@ impl Track {
                 meas: m,
                 posterior: post,
             });
+            self.history_radars.push_back((m.t_utc_ns, m.origin.radar_index));
             self.state = post;
             Sequencing::InSequence
         } else {
             let k = self
-                .history
-                .partition_point(|e| e.meas.t_utc_ns <= m.t_utc_ns);
+                .history_radars
+                .partition_point(|&(t, _)| t <= m.t_utc_ns);
             if k >= 1 || self.history_complete {
                 // Re-run from the state before the plot; built aside so a failure changes nothing.
                 let mut base = if k >= 1 {
@@ -156,6 +170,8 @@ impl Track {
                     base = Some(post);
                 }
                 self.history.truncate(k);
+                self.history_radars.truncate(k);
+                self.history_radars.extend(rerun.iter().map(|e| (e.meas.t_utc_ns, e.meas.origin.radar_index)));
                 self.history.extend(rerun);
                 self.state = self.history.back()?.posterior;
                 Sequencing::OosmRerun
@@ -206,6 +222,7 @@ impl Track {
                 .is_some_and(|e| e.meas.t_utc_ns < oldest)
         {
             self.history.pop_front();
+            self.history_radars.pop_front();
             self.history_complete = false;
         }
     }
@@ -239,23 +256,24 @@ impl Track {
 
     /// The longest scan period among the radars whose plots the track holds.
     pub fn scan_period_ns(&self, scan_ns_of: impl Fn(usize) -> i64) -> i64 {
-        self.history
-            .iter()
-            .map(|e| scan_ns_of(e.meas.origin.radar_index))
-            .max()
-            .unwrap_or(0)
+        let mut seen = 0u32;
+        let mut longest = 0;
+        for &(_, r) in &self.history_radars {
+            let bit = 1u32.checked_shl(r as u32).unwrap_or(0);
+            if bit == 0 || seen & bit == 0 {
+                seen |= bit;
+                longest = longest.max(scan_ns_of(r));
+            }
+        }
+        longest
     }
 
     /// Radars (bit = index) that contributed within `scan_ns` of the track's time.
     pub fn radar_mask(&self, scan_ns: i64) -> u32 {
         let from = self.state.t_utc_ns().saturating_sub(scan_ns);
-        self.history
+        self.history_radars
             .iter()
-            .filter(|e| e.meas.t_utc_ns > from)
-            .fold(0u32, |m, e| {
-                m | 1u32
-                    .checked_shl(e.meas.origin.radar_index as u32)
-                    .unwrap_or(0)
-            })
+            .filter(|(t, _)| *t > from)
+            .fold(0u32, |m, &(_, r)| m | 1u32.checked_shl(r as u32).unwrap_or(0))
     }
 }

@@ -44,7 +44,7 @@ use crate::initiator::{Initiator, MofN, SinglePointInitiator};
 use crate::measurement::{MeasurementModel, SiteModel, StereographicMeasurementModel};
 use crate::predictor::{ImmPredictor, MotionModel, Predictor};
 use crate::prefilter::{MotionBound, MotionLimits};
-use crate::spatial_index::{SpatialIndex, UniformGrid};
+use crate::spatial_index::UniformGrid;
 use crate::track::{Filters, Sequencing, Track};
 use crate::types::{Measurement, PlotOrigin, MODES};
 use crate::updater::{ImmKalmanUpdater, MeasurementPrediction, Updater};
@@ -139,8 +139,13 @@ impl TrackerStats {
     }
 }
 
-/// A queue entry: (due time, track id, track version).
-type Due = Reverse<(i64, u64, u64)>;
+/// A queue entry: (due time, track id). A track has at most one live entry per queue, the
+/// one whose due time it holds (`Track::queued_*`); others are stale and skipped. An update
+/// pushes only when it brings the due time forward, and an entry that falls due for a track
+/// whose due time moved later is pushed again at the new time: a few heap operations per
+/// track and scan instead of two per plot, on heaps as large as the track count (on a cold
+/// cache, every heap level is a miss).
+type Due = Reverse<(i64, u64)>;
 
 /// The fusion engine. See the module documentation for the flow.
 pub struct Tracker {
@@ -159,7 +164,8 @@ pub struct Tracker {
     mofn: MofN,
     order: PlotOrderCheck,
     tracks: BTreeMap<u64, Track>,
-    index: UniformGrid,
+    /// Tracks by position, each with its gating bound ([`crate::prefilter`]).
+    index: UniformGrid<MotionBound>,
     reindex_queue: BinaryHeap<Due>,
     delete_queue: BinaryHeap<Due>,
     next_track_id: u64,
@@ -273,7 +279,7 @@ impl Tracker {
             },
             order: PlotOrderCheck::new(&radars),
             tracks: BTreeMap::new(),
-            index: UniformGrid::new(config.grid_cell_m),
+            index: UniformGrid::with_payload(config.grid_cell_m),
             reindex_queue: BinaryHeap::new(),
             delete_queue: BinaryHeap::new(),
             next_track_id: 1,
@@ -414,34 +420,31 @@ impl Tracker {
     fn hypothesise(&mut self, plot: usize, m: &Measurement, out: &mut Vec<Hypothesis>) {
         let g = self.config.max_gate_radius_m;
         let mut candidates = std::mem::take(&mut self.candidates);
-        if self.config.use_spatial_index {
-            let lag_s = (self.clock_utc_ns.saturating_sub(m.t_utc_ns)).max(0) as f64 * 1e-9;
-            let radius = g + self.config.reindex_distance_m + self.config.max_speed_mps * lag_s;
-            self.index.query(
-                PlaneXy {
-                    x_m: m.z[0],
-                    y_m: m.z[1],
-                },
-                radius,
-                &mut candidates,
-            );
-        } else {
-            candidates.clear();
-            candidates.extend(self.tracks.keys());
-        }
         let r_trace_m2 = m.r[(0, 0)] + m.r[(1, 1)];
         let gate = &self.gate;
         let gate_radius_m = |s: f64| g.min(gate.max_distance_m(s));
+        let limits = self.limits;
+        let prefilter = self.config.use_prefilter;
+        let mut excluded = 0u64;
+        let mut may_admit = |b: &MotionBound| {
+            let may = !prefilter || b.may_admit(&m.z, m.t_utc_ns, r_trace_m2, &limits, gate_radius_m);
+            excluded += u64::from(!may);
+            may
+        };
+        if self.config.use_spatial_index {
+            let lag_s = (self.clock_utc_ns.saturating_sub(m.t_utc_ns)).max(0) as f64 * 1e-9;
+            let radius = g + self.config.reindex_distance_m + self.config.max_speed_mps * lag_s;
+            let centre = PlaneXy { x_m: m.z[0], y_m: m.z[1] };
+            self.index.query_where(centre, radius, may_admit, &mut candidates);
+        } else {
+            candidates.clear();
+            candidates.extend(self.tracks.iter().filter(|(_, t)| may_admit(&t.bound)).map(|(id, _)| *id));
+        }
+        self.stats.candidates_excluded += excluded;
         for &id in &candidates {
             let Some(track) = self.tracks.get(&id) else {
                 continue;
             };
-            if self.config.use_prefilter
-                && !track.bound.may_admit(&m.z, m.t_utc_ns, r_trace_m2, &self.limits, gate_radius_m)
-            {
-                self.stats.candidates_excluded += 1;
-                continue;
-            }
             self.stats.candidates_predicted += 1;
             let predicted = track.state_at(m.t_utc_ns, &self.predictor);
             let Some(mps) = self.updater.predict_measurement(&predicted, m) else {
@@ -529,17 +532,28 @@ impl Tracker {
             return;
         };
         let s = track.state.combined();
-        self.index.insert(
+        self.index.insert_with(
             id,
             PlaneXy {
                 x_m: s.x[0],
                 y_m: s.x[1],
             },
+            track.bound,
         );
-        let due = self.reindex_due(s.t_utc_ns, track.state.max_speed_mps());
-        self.reindex_queue.push(Reverse((due, id, track.version)));
-        self.delete_queue
-            .push(Reverse((self.deletion_due(track), id, track.version)));
+        let reindex_due = self.reindex_due(s.t_utc_ns, track.state.max_speed_mps());
+        let delete_due = self.deletion_due(track);
+        let Some(track) = self.tracks.get_mut(&id) else {
+            return;
+        };
+        track.reindex_due_utc_ns = reindex_due;
+        if reindex_due < track.queued_reindex_utc_ns {
+            track.queued_reindex_utc_ns = reindex_due;
+            self.reindex_queue.push(Reverse((reindex_due, id)));
+        }
+        if delete_due < track.queued_delete_utc_ns {
+            track.queued_delete_utc_ns = delete_due;
+            self.delete_queue.push(Reverse((delete_due, id)));
+        }
     }
 
     fn reindex_due(&self, t_utc_ns: i64, speed_mps: f64) -> i64 {
@@ -566,7 +580,7 @@ impl Tracker {
         }
         self.clock_utc_ns = t_utc_ns;
         let now = t_utc_ns;
-        while let Some(&Reverse((due, id, version))) = self.delete_queue.peek() {
+        while let Some(&Reverse((due, id))) = self.delete_queue.peek() {
             if due > now {
                 break;
             }
@@ -574,14 +588,22 @@ impl Tracker {
             let Some(track) = self.tracks.get(&id) else {
                 continue;
             };
-            if track.version != version {
+            if track.queued_delete_utc_ns != due {
                 continue;
             }
-            // The same version has the same due time: it is due.
+            let actual = self.deletion_due(track);
+            if actual > due {
+                // Updated since: due later (in this loop's order if already by `now`).
+                if let Some(track) = self.tracks.get_mut(&id) {
+                    track.queued_delete_utc_ns = actual;
+                }
+                self.delete_queue.push(Reverse((actual, id)));
+                continue;
+            }
             let Some(track) = self.tracks.remove(&id) else {
                 continue;
             };
-            self.index.remove(id);
+            self.index.remove_point(id);
             self.stats.tracks_deleted += 1;
             if !track.confirmed {
                 self.stats.tentative_tracks_dropped += 1;
@@ -589,28 +611,39 @@ impl Tracker {
             // Deleted when it fell due (not at `now`, which may be a far watermark).
             out.push(self.target_of(&track, Some(due.max(track.state.t_utc_ns()))));
         }
-        while let Some(&Reverse((due, id, version))) = self.reindex_queue.peek() {
+        while let Some(&Reverse((due, id))) = self.reindex_queue.peek() {
             if due > now {
                 break;
             }
             self.reindex_queue.pop();
-            let Some(track) = self.tracks.get(&id) else {
+            let Some(track) = self.tracks.get_mut(&id) else {
                 continue;
             };
-            if track.version != version {
+            if track.queued_reindex_utc_ns != due {
                 continue;
             }
+            if track.reindex_due_utc_ns > due {
+                track.queued_reindex_utc_ns = track.reindex_due_utc_ns;
+                self.reindex_queue.push(Reverse((track.reindex_due_utc_ns, id)));
+                continue;
+            }
+            let track = &*track;
             let predicted = self.predictor.predict(&track.state, now);
             let s = predicted.combined();
-            self.index.insert(
+            self.index.insert_with(
                 id,
                 PlaneXy {
                     x_m: s.x[0],
                     y_m: s.x[1],
                 },
+                track.bound,
             );
             let next = self.reindex_due(now, predicted.max_speed_mps());
-            self.reindex_queue.push(Reverse((next, id, version)));
+            if let Some(track) = self.tracks.get_mut(&id) {
+                track.reindex_due_utc_ns = next;
+                track.queued_reindex_utc_ns = next;
+            }
+            self.reindex_queue.push(Reverse((next, id)));
         }
     }
 
