@@ -93,6 +93,9 @@ pub struct PipelineRun {
     pub wall_s: f64,
     pub integrator_plots_received: u64,
     pub integrator_lost: u64,
+    /// The integrator's out-of-sequence plots and exactly predicted candidates per plot.
+    pub integrator_out_of_sequence: u64,
+    pub integrator_candidates_predicted_per_plot: f64,
     pub calibrator_plots_received: u64,
     pub calibrator_lost: u64,
     pub target_updates_published: u64,
@@ -354,7 +357,8 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
         && calibrator.lost == 0
         && calibrator.plots_received == published
         && (targets_missing == 0 || final_retirement_lost)
-        && publisher.stalled_discards == 0;
+        && publisher.stalled_discards == 0
+        && integrator.target_stalled_discards == 0;
     let cpu_of = |name: &str| cpu_s.iter().find(|(n, _)| n == name).map_or(0.0, |(_, c)| *c);
     let per_plot = |c: f64| if published > 0 { c / published as f64 * 1e6 } else { 0.0 };
     drop(subscriber);
@@ -372,6 +376,8 @@ pub fn pipeline_run(args: &ThroughputArgs, aircraft: u32, batching: Batching) ->
         wall_s,
         integrator_plots_received: integrator.plots_received,
         integrator_lost: integrator.lost,
+        integrator_out_of_sequence: integrator.plots_out_of_sequence,
+        integrator_candidates_predicted_per_plot: integrator.candidates_predicted as f64 / integrator.plots_received.max(1) as f64,
         calibrator_plots_received: calibrator.plots_received,
         calibrator_lost: calibrator.lost,
         target_updates_published: integrator.target_updates_published,

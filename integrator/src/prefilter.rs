@@ -28,6 +28,36 @@
 use crate::types::ImmState;
 use nalgebra::Vector2;
 
+/// The bounds of a track for a plot of any time: its latest state's, and the one before
+/// its latest update's. A plot older than the latest update (out of sequence: in live mode
+/// the radars' sector slices overlap in time, so most plots are) is gated by the exact path
+/// against the posterior of the last plot before it, predicted forward: when that is the
+/// update before the latest, `previous` bounds it. Older plots always pass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GateBounds {
+    pub current: MotionBound,
+    pub previous: Option<MotionBound>,
+}
+
+impl GateBounds {
+    /// [`MotionBound::may_admit`] with the bound that applies at `t_utc_ns`.
+    pub fn may_admit(
+        &self,
+        z: &Vector2<f64>,
+        t_utc_ns: i64,
+        r_trace_m2: f64,
+        limits: &MotionLimits,
+        gate_radius_m: impl Fn(f64) -> f64,
+    ) -> bool {
+        if t_utc_ns >= self.current.t_utc_ns {
+            self.current.may_admit(z, t_utc_ns, r_trace_m2, limits, gate_radius_m)
+        } else {
+            self.previous
+                .is_none_or(|p| p.may_admit(z, t_utc_ns, r_trace_m2, limits, gate_radius_m))
+        }
+    }
+}
+
 /// What the test needs of a track, taken at its last update.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MotionBound {

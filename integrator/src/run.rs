@@ -77,6 +77,9 @@ pub struct IntegratorReport {
     pub plots_associated: u64,
     pub plots_initiated: u64,
     pub plots_out_of_sequence: u64,
+    /// Candidate tracks predicted and gated exactly, and those the cheap bound excluded.
+    pub candidates_predicted: u64,
+    pub candidates_excluded: u64,
     pub plots_corrected_central: u64,
     pub plots_corrected_at_source: u64,
     pub plots_uncorrected: u64,
@@ -84,6 +87,8 @@ pub struct IntegratorReport {
     pub tracks_confirmed: u64,
     pub tracks_deleted: u64,
     pub target_updates_published: u64,
+    /// Target slices discarded for a consumer that took nothing for 2 s (taken for dead).
+    pub target_stalled_discards: u64,
     pub correction_tables_received: u64,
     pub corrections_rejected: u64,
     pub cat062: Option<crate::cat062_out::Cat062Stats>,
@@ -128,6 +133,10 @@ struct Shell {
     table: CorrectionTable,
     corrections: CorrectionSubscriber,
     publisher: TargetPublisher,
+    /// Target slices discarded for a consumer taken for dead (see `Services::target_publisher`).
+    stalled_discards: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    /// Set while the last slice goes out (it waits longer for a full consumer).
+    end_of_stream: std::sync::Arc<std::sync::atomic::AtomicBool>,
     notifier: Notifier,
     batch_sequence: u64,
     targets_published: u64,
@@ -183,6 +192,7 @@ impl Shell {
             flags: if end_of_stream { TargetHeader::END_OF_STREAM } else { 0 },
         };
         let sample = sample.write_from_fn(|i| targets[i]);
+        self.end_of_stream.store(end_of_stream, std::sync::atomic::Ordering::Relaxed);
         sample.send().map_err(|e| IntegratorRoleError::Publish(format!("{e:?}")))?;
         self.notifier.notify().map_err(|e| IntegratorRoleError::Publish(format!("notify: {e:?}")))?;
         self.targets_published += targets.len() as u64;
@@ -270,7 +280,9 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
     // Subscribe to targets' consumers first? No: they subscribe to us; corrections come with
     // history, so the current table arrives at once even when the calibrator started earlier.
     let corrections = services.correction_subscriber()?;
-    let publisher = services.target_publisher()?;
+    let stalled_discards = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let end_of_stream = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let publisher = services.target_publisher(stalled_discards.clone(), end_of_stream.clone())?;
     let notifier = services.notifier(&services.targets_event, TARGETS_SERVICE)?;
     let mut intake = PlotIntake::new(&services, radars.clone(), cfg.delivery)?;
     let mut shell = Shell {
@@ -278,6 +290,8 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         table: CorrectionTable::new(radars),
         corrections,
         publisher,
+        stalled_discards,
+        end_of_stream,
         notifier,
         batch_sequence: 0,
         targets_published: 0,
@@ -334,6 +348,8 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, delivery: Deliver
         plots_associated: t.plots_associated,
         plots_initiated: t.plots_initiated,
         plots_out_of_sequence: t.plots_out_of_sequence,
+        candidates_predicted: t.candidates_predicted,
+        candidates_excluded: t.candidates_excluded,
         plots_corrected_central: t.plots_corrected_central,
         plots_corrected_at_source: t.plots_corrected_at_source,
         plots_uncorrected: t.plots_uncorrected,
@@ -341,6 +357,7 @@ fn report(shell: &Shell, intake: &IntakeStats, end: IntakeEnd, delivery: Deliver
         tracks_confirmed: t.tracks_confirmed,
         tracks_deleted: t.tracks_deleted,
         target_updates_published: shell.targets_published,
+        target_stalled_discards: shell.stalled_discards.load(std::sync::atomic::Ordering::Relaxed),
         correction_tables_received: shell.tables_received,
         corrections_rejected: shell.table.stats().rejected_total(),
         cat062: shell.cat062.as_ref().map(|o| o.stats),

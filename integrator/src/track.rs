@@ -3,7 +3,7 @@
 
 use crate::initiator::{Confirmation, Initiator, MofN};
 use crate::predictor::Predictor;
-use crate::prefilter::MotionBound;
+use crate::prefilter::{GateBounds, MotionBound};
 use crate::types::{dt_s, ImmState, Measurement, PlotOrigin, MODES};
 use crate::updater::{h, inverse_spd, Updater};
 use std::collections::VecDeque;
@@ -68,7 +68,7 @@ pub(crate) struct Track {
     pub version: u64,
     /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
     /// at every change of state.
-    pub bound: MotionBound,
+    pub bound: GateBounds,
     /// The tracker's queues (see `tracker::Due`): when the track is due for re-indexing, and
     /// the due times of its live entries in the re-index and deletion queues (`i64::MAX`:
     /// none).
@@ -96,7 +96,7 @@ impl Track {
             altitude: None,
             mode_s: ModeS::Unknown,
             version: 0,
-            bound: MotionBound::of(&state),
+            bound: GateBounds { current: MotionBound::of(&state), previous: None },
             reindex_due_utc_ns: i64::MAX,
             queued_reindex_utc_ns: i64::MAX,
             queued_delete_utc_ns: i64::MAX,
@@ -123,6 +123,14 @@ impl Track {
             &self.state
         };
         predictor.predict(base, t_utc_ns)
+    }
+
+    /// The gating bounds of the current state and of the posterior before the latest update
+    /// (the base [`Track::state_at`] uses for plots between the last two updates).
+    pub fn gate_bounds(&self) -> GateBounds {
+        let n = self.history.len();
+        let previous = (n >= 2).then(|| MotionBound::of(&self.history[n - 2].posterior));
+        GateBounds { current: MotionBound::of(&self.state), previous }
     }
 
     /// Fuses one plot. `None` (track unchanged) if the filter refuses it or diverges.

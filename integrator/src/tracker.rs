@@ -43,7 +43,7 @@ use crate::gate::{Gate, GateScore};
 use crate::initiator::{Initiator, MofN, SinglePointInitiator};
 use crate::measurement::{MeasurementModel, SiteModel, StereographicMeasurementModel};
 use crate::predictor::{ImmPredictor, MotionModel, Predictor};
-use crate::prefilter::{MotionBound, MotionLimits};
+use crate::prefilter::{GateBounds, MotionLimits};
 use crate::spatial_index::UniformGrid;
 use crate::track::{Filters, Sequencing, Track};
 use crate::types::{Measurement, PlotOrigin, MODES};
@@ -165,7 +165,7 @@ pub struct Tracker {
     order: PlotOrderCheck,
     tracks: BTreeMap<u64, Track>,
     /// Tracks by position, each with its gating bound ([`crate::prefilter`]).
-    index: UniformGrid<MotionBound>,
+    index: UniformGrid<GateBounds>,
     reindex_queue: BinaryHeap<Due>,
     delete_queue: BinaryHeap<Due>,
     next_track_id: u64,
@@ -426,7 +426,7 @@ impl Tracker {
         let limits = self.limits;
         let prefilter = self.config.use_prefilter;
         let mut excluded = 0u64;
-        let mut may_admit = |b: &MotionBound| {
+        let mut may_admit = |b: &GateBounds| {
             let may = !prefilter || b.may_admit(&m.z, m.t_utc_ns, r_trace_m2, &limits, gate_radius_m);
             excluded += u64::from(!may);
             may
@@ -526,7 +526,7 @@ impl Tracker {
     /// Re-indexes a changed track and queues its re-index and deletion checks.
     fn schedule(&mut self, id: u64) {
         if let Some(track) = self.tracks.get_mut(&id) {
-            track.bound = MotionBound::of(&track.state);
+            track.bound = track.gate_bounds();
         }
         let Some(track) = self.tracks.get(&id) else {
             return;

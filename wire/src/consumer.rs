@@ -105,14 +105,26 @@ pub struct PlotIntake {
     merge: Option<WatermarkMerge>,
     stats: IntakeStats,
     accepted_buf: Vec<Plot>,
+    /// Live mode: the next batch of each radar, waiting for the oldest-first delivery.
+    heads: Vec<Vec<Plot>>,
     tick: Duration,
+}
+
+/// What [`PlotIntake::take_one`] learnt of a batch besides its plots.
+struct Taken {
+    /// `None`: a bad batch (counted), whose plots are not used.
+    radar_index: Option<usize>,
+    watermark_utc_ns: i64,
+    end_of_stream: bool,
+    received_mono_ns: u64,
 }
 
 impl PlotIntake {
     /// Creates the subscriber and listener. Create it before the publishers start, or
     /// their first plots are not seen (the plots service keeps no history).
     pub fn new(services: &Services, radars: RadarSet, delivery: Delivery) -> Result<Self, ServiceError> {
-        let mut subscribers = Vec::with_capacity(radars.len());
+        let radar_count = radars.len();
+        let mut subscribers = Vec::with_capacity(radar_count);
         let mut ready = Vec::with_capacity(radars.len());
         for &id in radars.ids() {
             let svc = services.plots(id)?;
@@ -147,6 +159,7 @@ impl PlotIntake {
             merge,
             stats,
             accepted_buf: Vec::new(),
+            heads: vec![Vec::new(); radar_count],
             tick: Duration::from_millis(100),
         })
     }
@@ -221,16 +234,42 @@ impl PlotIntake {
         }
     }
 
-    /// Reads every batch waiting in the subscriber and delivers what is ready.
+    /// Reads every batch waiting in the subscribers and delivers what is ready.
+    ///
+    /// Live mode delivers at once, but when several radars have batches waiting (the
+    /// consumer fell behind, or sector slices arrived together) it delivers them oldest
+    /// first, by their newest plot: a k-way merge with one batch of look-ahead per radar.
+    /// Draining one radar's whole queue before the next made most plots arrive seconds out
+    /// of sequence under load (62 % of 192,209 in a saturating run at 1,000 aircraft), each
+    /// gated against 155 candidate tracks. With one batch waiting, nothing changes.
     fn drain(&mut self, sink: &mut impl PlotSink) -> Result<(), ServiceError> {
-        for k in 0..self.subscribers.len() {
-            self.drain_one(k, sink)?;
+        if self.merge.is_some() {
+            for k in 0..self.subscribers.len() {
+                self.drain_one(k, sink)?;
+            }
+            self.release(sink);
+            return Ok(());
         }
-        self.release(sink);
-        Ok(())
+        loop {
+            for k in 0..self.subscribers.len() {
+                while self.heads[k].is_empty() {
+                    if self.take_one(k)?.is_none() {
+                        break;
+                    }
+                    std::mem::swap(&mut self.heads[k], &mut self.accepted_buf);
+                }
+            }
+            let oldest = (0..self.heads.len())
+                .filter(|&k| !self.heads[k].is_empty())
+                .min_by_key(|&k| self.heads[k].iter().map(|p| p.measured_utc_ns).max());
+            let Some(k) = oldest else { return Ok(()) };
+            sink.plots(&self.heads[k]);
+            self.heads[k].clear();
+        }
     }
 
-    fn drain_one(&mut self, k: usize, sink: &mut impl PlotSink) -> Result<(), ServiceError> {
+    /// Deterministic mode: every batch waiting for radar `k` into the watermark merge.
+    fn drain_one(&mut self, k: usize, _sink: &mut impl PlotSink) -> Result<(), ServiceError> {
         loop {
             // Bounded memory: when many plots wait for a slow radar, a radar that is ahead
             // stays in its shared-memory queue, whose back-pressure then slows its publisher.
@@ -239,76 +278,78 @@ impl PlotIntake {
                     break;
                 }
             }
-            let sample = match self.subscribers[k].1.receive() {
-                Ok(Some(s)) => s,
-                Ok(None) => break,
-                Err(e) => return Err(ServiceError::Port { service: PLOTS_SERVICE, cause: format!("receive: {e:?}") }),
-            };
-            let header = *sample.user_header();
-            let plots: &[Plot] = sample.payload();
-            self.stats.batches += 1;
-            self.stats.plots_received += plots.len() as u64;
-            let radar_index = match header.validate(&self.radars, plots.len()) {
-                // A radar's service carries only that radar's plots.
-                Ok(()) if self.radars.index_of(header.radar_id) == Some(k) => Some(k),
-                Ok(()) => {
-                    self.stats.bad_batches += 1;
-                    self.stats.rejected[PlotRejection::UnknownRadar.index()] += plots.len() as u64;
-                    None
-                }
-                Err(reason) => {
-                    self.stats.bad_batches += 1;
-                    self.stats.rejected[reason.index()] += plots.len() as u64;
-                    None
-                }
-            };
-            let Some(radar_index) = radar_index else { continue };
-            if !self.ready[k].2 {
-                // This batch came through, so our subscriber is connected: say so.
-                let answer = PlotsReady { consumer_id: self.consumer_id, radar_id: header.radar_id, _reserved: [0; 6] };
-                self.ready[k].2 = match self.ready[k].1.loan_uninit() {
-                    Ok(s) => s.write_payload(answer).send().is_ok(),
-                    Err(_) => false,
-                };
-            }
-            let now = monotonic_ns();
-            let radar = &mut self.stats.radars[radar_index];
-            radar.received += plots.len() as u64;
-            radar.published_total = radar.published_total.max(header.plots_published_total);
-            radar.ended |= header.is_end_of_stream();
-
-            self.accepted_buf.clear();
-            for plot in plots {
-                let verdict = plot.validate(&self.radars).and_then(|()| {
-                    if plot.radar_id != header.radar_id {
-                        Err(PlotRejection::BadFlags)
-                    } else {
-                        self.check.check(radar_index, plot)
-                    }
-                });
-                match verdict {
-                    Ok(()) => self.accepted_buf.push(*plot),
-                    Err(reason) => self.stats.rejected[reason.index()] += 1,
-                }
-            }
-            self.stats.plots_accepted += self.accepted_buf.len() as u64;
-            self.stats.radars[radar_index].accepted += self.accepted_buf.len() as u64;
-            match &mut self.merge {
-                None => {
-                    if !self.accepted_buf.is_empty() {
-                        sink.plots(&self.accepted_buf);
-                    }
-                }
-                Some(merge) => merge.push_batch(
-                    radar_index,
-                    header.watermark_utc_ns,
-                    header.is_end_of_stream(),
-                    &self.accepted_buf,
-                    now,
-                ),
+            let Some(taken) = self.take_one(k)? else { break };
+            if let (Some(merge), Some(radar_index)) = (&mut self.merge, taken.radar_index) {
+                merge.push_batch(radar_index, taken.watermark_utc_ns, taken.end_of_stream, &self.accepted_buf, taken.received_mono_ns);
             }
         }
         Ok(())
+    }
+
+    /// Receives one batch of radar `k`, counts and checks it, and leaves its accepted plots
+    /// in `accepted_buf` (empty for a bad batch or a watermark). `None`: the queue is empty.
+    fn take_one(&mut self, k: usize) -> Result<Option<Taken>, ServiceError> {
+        self.accepted_buf.clear();
+        let sample = match self.subscribers[k].1.receive() {
+            Ok(Some(s)) => s,
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(ServiceError::Port { service: PLOTS_SERVICE, cause: format!("receive: {e:?}") }),
+        };
+        let header = *sample.user_header();
+        let plots: &[Plot] = sample.payload();
+        self.stats.batches += 1;
+        self.stats.plots_received += plots.len() as u64;
+        let radar_index = match header.validate(&self.radars, plots.len()) {
+            // A radar's service carries only that radar's plots.
+            Ok(()) if self.radars.index_of(header.radar_id) == Some(k) => Some(k),
+            Ok(()) => {
+                self.stats.bad_batches += 1;
+                self.stats.rejected[PlotRejection::UnknownRadar.index()] += plots.len() as u64;
+                None
+            }
+            Err(reason) => {
+                self.stats.bad_batches += 1;
+                self.stats.rejected[reason.index()] += plots.len() as u64;
+                None
+            }
+        };
+        let now = monotonic_ns();
+        let taken = Taken {
+            radar_index,
+            watermark_utc_ns: header.watermark_utc_ns,
+            end_of_stream: header.is_end_of_stream(),
+            received_mono_ns: now,
+        };
+        let Some(radar_index) = radar_index else { return Ok(Some(taken)) };
+        if !self.ready[k].2 {
+            // This batch came through, so our subscriber is connected: say so.
+            let answer = PlotsReady { consumer_id: self.consumer_id, radar_id: header.radar_id, _reserved: [0; 6] };
+            self.ready[k].2 = match self.ready[k].1.loan_uninit() {
+                Ok(s) => s.write_payload(answer).send().is_ok(),
+                Err(_) => false,
+            };
+        }
+        let radar = &mut self.stats.radars[radar_index];
+        radar.received += plots.len() as u64;
+        radar.published_total = radar.published_total.max(header.plots_published_total);
+        radar.ended |= header.is_end_of_stream();
+
+        for plot in plots {
+            let verdict = plot.validate(&self.radars).and_then(|()| {
+                if plot.radar_id != header.radar_id {
+                    Err(PlotRejection::BadFlags)
+                } else {
+                    self.check.check(radar_index, plot)
+                }
+            });
+            match verdict {
+                Ok(()) => self.accepted_buf.push(*plot),
+                Err(reason) => self.stats.rejected[reason.index()] += 1,
+            }
+        }
+        self.stats.plots_accepted += self.accepted_buf.len() as u64;
+        self.stats.radars[radar_index].accepted += self.accepted_buf.len() as u64;
+        Ok(Some(taken))
     }
 
     /// Deterministic mode: hands over every batch the watermarks allow, whole, in order.

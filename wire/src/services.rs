@@ -243,21 +243,7 @@ impl Services {
         stalled_discards: Arc<AtomicU64>,
         end_of_stream: Arc<std::sync::atomic::AtomicBool>,
     ) -> Result<PlotPublisher, ServiceError> {
-        let stalled: Mutex<std::collections::HashMap<u128, std::time::Instant>> = Mutex::new(Default::default());
-        let handler = move |info: &iceoryx2::port::BackpressureInfo| {
-            let mut stalled = stalled.lock().unwrap_or_else(|e| e.into_inner());
-            let last = end_of_stream.load(Ordering::Relaxed);
-            let still_stalled = !last
-                && stalled.get(&info.receiver_port_id).is_some_and(|t| t.elapsed() < std::time::Duration::from_secs(1));
-            let limit = if last { qos::END_OF_STREAM_TIMEOUT } else { qos::STALLED_RECEIVER_TIMEOUT };
-            if still_stalled || info.elapsed_time > limit {
-                stalled.insert(info.receiver_port_id, std::time::Instant::now());
-                stalled_discards.fetch_add(1, Ordering::Relaxed);
-                iceoryx2::port::BackpressureAction::DiscardData
-            } else {
-                iceoryx2::port::BackpressureAction::Retry
-            }
-        };
+        let handler = backpressure_handler(stalled_discards, end_of_stream);
         plots
             .publisher_builder()
             .initial_max_slice_len(qos::PLOTS_INITIAL_SLICE_LEN)
@@ -289,13 +275,22 @@ impl Services {
             .create()
             .map_err(|e| ServiceError::Port { service: CORRECTIONS_SERVICE, cause: format!("{e:?}") })
     }
-    pub fn target_publisher(&self) -> Result<TargetPublisher, ServiceError> {
+    /// A target publisher with the plot publisher's back-pressure policy (waits, sleeping,
+    /// for a full consumer; a consumer that takes nothing for
+    /// [`qos::STALLED_RECEIVER_TIMEOUT`] is taken for dead and counted in `stalled_discards`;
+    /// the end of stream waits up to [`qos::END_OF_STREAM_TIMEOUT`]).
+    pub fn target_publisher(
+        &self,
+        stalled_discards: Arc<AtomicU64>,
+        end_of_stream: Arc<std::sync::atomic::AtomicBool>,
+    ) -> Result<TargetPublisher, ServiceError> {
         self.targets
             .publisher_builder()
             .initial_max_slice_len(qos::TARGETS_INITIAL_SLICE_LEN)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .max_loaned_samples(qos::PLOTS_MAX_LOANED)
             .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(backpressure_handler(stalled_discards, end_of_stream))
             .create()
             .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("{e:?}") })
     }
@@ -345,6 +340,48 @@ impl Services {
     /// Subscribers currently connected to a plots service.
     pub fn plot_subscriber_count(plots: &PlotService) -> usize {
         plots.dynamic_config().number_of_subscribers()
+    }
+}
+
+/// Retries of a full queue that are left to iceoryx2's own wait (a `sched_yield` each)
+/// before the handler sleeps between retries.
+const BACKPRESSURE_YIELDS: u64 = 16;
+/// Sleep between later retries of a full queue.
+const BACKPRESSURE_SLEEP: std::time::Duration = std::time::Duration::from_micros(50);
+
+/// The back-pressure policy of every publisher whose consumers must not lose data (plots,
+/// targets): retry a full consumer queue; a consumer that takes nothing for
+/// [`qos::STALLED_RECEIVER_TIMEOUT`] is taken for dead or hung, and while it stays so (a
+/// discard less than a second ago) it receives only what fits into its queue (the rest is
+/// discarded for it alone and counted), so one dead consumer cannot stop the pipeline. While
+/// `end_of_stream` is set the wait is up to [`qos::END_OF_STREAM_TIMEOUT`] and never cut short.
+///
+/// Why it sleeps: iceoryx2 0.10 retries a full queue with 10,000 `sched_yield`s before its
+/// first sleep. On two cores that spin takes the CPU from the very consumer it waits for:
+/// in a saturating run the publisher and integrator burned 100+ µs of CPU per plot that way.
+/// After [`BACKPRESSURE_YIELDS`] retries the handler sleeps [`BACKPRESSURE_SLEEP`] per retry.
+fn backpressure_handler(
+    stalled_discards: Arc<AtomicU64>,
+    end_of_stream: Arc<std::sync::atomic::AtomicBool>,
+) -> impl Fn(&iceoryx2::port::BackpressureInfo) -> iceoryx2::port::BackpressureAction + Send + Sync + 'static {
+    let stalled: Mutex<std::collections::HashMap<u128, std::time::Instant>> = Mutex::new(Default::default());
+    move |info: &iceoryx2::port::BackpressureInfo| {
+        let last = end_of_stream.load(Ordering::Relaxed);
+        let limit = if last { qos::END_OF_STREAM_TIMEOUT } else { qos::STALLED_RECEIVER_TIMEOUT };
+        {
+            let mut stalled = stalled.lock().unwrap_or_else(|e| e.into_inner());
+            let still_stalled = !last
+                && stalled.get(&info.receiver_port_id).is_some_and(|t| t.elapsed() < std::time::Duration::from_secs(1));
+            if still_stalled || info.elapsed_time > limit {
+                stalled.insert(info.receiver_port_id, std::time::Instant::now());
+                stalled_discards.fetch_add(1, Ordering::Relaxed);
+                return iceoryx2::port::BackpressureAction::DiscardData;
+            }
+        }
+        if info.retries >= BACKPRESSURE_YIELDS {
+            std::thread::sleep(BACKPRESSURE_SLEEP);
+        }
+        iceoryx2::port::BackpressureAction::Retry
     }
 }
 
