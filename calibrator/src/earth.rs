@@ -11,15 +11,11 @@
 
 use boresight_geo::{
     gaussian_radius_m, Azimuth, Ecef, Enu, Geodetic, LocalFrame, PlaneXy, Polar, Stereographic, WGS84_A_M,
-    WGS84_E2, WGS84_F,
+    WGS84_E2, WGS84_ONE_MINUS_E2,
 };
 use boresight_wire::{RadarId, RadarSite};
 
 use crate::config::ConfigError;
-use crate::conformal::ConformalSphere;
-
-/// 1 − e² = (1 − f)² (as the geo crate computes it, without cancellation).
-const E2M: f64 = (1.0 - WGS84_F) * (1.0 - WGS84_F);
 
 /// Why a geometric construction has no answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -52,11 +48,9 @@ pub struct SiteGeometry {
     /// The system plane's point scale factor at the site (`plane.scale_factor(&self.plane)`),
     /// kept because every range circle of this site needs it.
     pub plane_scale: f64,
-    /// The system plane's conformal sphere (the same for every site), for the intersection
-    /// stage's fast inverse projection.
-    pub conformal: ConformalSphere,
-    /// The site's conformal latitude χ on that sphere, radians: with the geodetic latitude it
-    /// starts the inverse projection of nearby points.
+    /// The site's conformal latitude χ on the system plane's Gauss sphere
+    /// ([`Stereographic::conformal_lat_rad`]), radians: with the geodetic latitude it starts
+    /// the inverse projection of nearby points ([`Stereographic::unproject_near`]).
     pub conformal_lat_rad: f64,
     pub sigma_range_m: f64,
     pub sigma_azimuth_rad: f64,
@@ -90,7 +84,6 @@ impl SiteGeometry {
         }
         let geodetic = Geodetic::from_degrees(site.lat_deg, site.lon_deg, site.alt_m);
         let site_plane = plane.project(&geodetic);
-        let conformal = ConformalSphere::new(plane);
         Ok(Self {
             id: site.id,
             index,
@@ -100,8 +93,7 @@ impl SiteGeometry {
             plane: site_plane,
             earth_radius_m: gaussian_radius_m(geodetic.lat_rad),
             plane_scale: plane.scale_factor(&site_plane),
-            conformal_lat_rad: conformal.chi_of_lat(geodetic.lat_rad),
-            conformal,
+            conformal_lat_rad: plane.conformal_lat_rad(geodetic.lat_rad),
             sigma_range_m: site.sigma_range_m,
             sigma_azimuth_rad: site.sigma_azimuth_rad,
             scan_period_s: site.scan_period_s,
@@ -330,14 +322,14 @@ impl SurfacePoint {
         let xy = (n + alt_m) * cos_lat;
         Self {
             geodetic: Geodetic { lat_rad, lon_rad, alt_m },
-            ecef: Ecef { x_m: xy * cos_lon, y_m: xy * sin_lon, z_m: (E2M * n + alt_m) * sin_lat },
+            ecef: Ecef { x_m: xy * cos_lon, y_m: xy * sin_lon, z_m: (WGS84_ONE_MINUS_E2 * n + alt_m) * sin_lat },
             axes: [
                 [-sin_lon, cos_lon, 0.0],
                 [-sin_lat * cos_lon, -sin_lat * sin_lon, cos_lat],
                 [cos_lat * cos_lon, cos_lat * sin_lon, sin_lat],
             ],
             // M = N (1 − e²) / (1 − e² sin² φ).
-            m_per_rad_lat: n * E2M / w2 + alt_m,
+            m_per_rad_lat: n * WGS84_ONE_MINUS_E2 / w2 + alt_m,
             m_per_rad_lon: xy,
             east_radius_m: n + alt_m,
         }
@@ -348,7 +340,7 @@ impl SurfacePoint {
         let s = lat_rad.sin();
         let w2 = 1.0 - WGS84_E2 * s * s;
         let n = WGS84_A_M / w2.sqrt();
-        (n * E2M / w2, n)
+        (n * WGS84_ONE_MINUS_E2 / w2, n)
     }
 
     pub fn from_geodetic(g: &Geodetic) -> Self {

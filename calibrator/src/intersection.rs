@@ -364,12 +364,15 @@ enum PairOutcome {
 /// Per member: the site, the slant range, and the measured position at the altitude.
 struct Member<'a> {
     site: &'a SiteGeometry,
+    /// The system plane the site was built for.
+    plane: &'a Stereographic,
     radar_index: usize,
     slant_range_m: f64,
     measured: SurfacePoint,
-    /// Conformal latitude of the measured position on the system plane's sphere, radians
-    /// (starts the inverse projection of the pair's plane points, which lie nearby).
-    measured_chi_rad: f64,
+    /// Geodetic minus conformal latitude φ − χ of the measured position on the system
+    /// plane's Gauss sphere, radians (starts the inverse projection of the pair's plane
+    /// points, which lie nearby: [`Stereographic::unproject_near`]).
+    measured_lat_offset_rad: f64,
     circle: Circle,
 }
 
@@ -384,7 +387,7 @@ struct Member<'a> {
 /// crossing angle at its point.
 ///
 /// `sites` must have been built for `plane` ([`SiteGeometry::new`]): the fast inverse
-/// projection uses the plane constants they keep.
+/// projection uses the plane point, scale and conformal latitude they keep.
 pub fn reference_point(
     members: &[SampleMeasurement],
     altitude_m: f64,
@@ -461,35 +464,33 @@ pub fn reference_point(
 /// A member's measured position and plane circle. The circle's radius is the ground
 /// range times the projection's mean point scale along the radius (Simpson: site,
 /// midpoint, measured position); the site's scale is kept with the site, the other two
-/// are evaluated with the site's conformal-sphere constants from latitudes known nearby
-/// ([`crate::conformal`]), equal to `Stereographic::scale_factor` to rounding.
+/// are evaluated from latitudes known nearby ([`Stereographic::scale_factor_with_lat`],
+/// [`Stereographic::lat_sin_cos_near`]), equal to `Stereographic::scale_factor` to rounding.
 fn member<'a>(
     site: &'a SiteGeometry,
     m: &SampleMeasurement,
     altitude_m: f64,
-    plane: &Stereographic,
+    plane: &'a Stereographic,
 ) -> Result<Member<'a>, IntersectionFailure> {
     let measured = site
         .locate_at_altitude(m.slant_range_m, m.azimuth(), altitude_m)
         .map_err(|_| IntersectionFailure::Unreachable)?;
     let ground = ground_range_m(m.slant_range_m, site.geodetic.alt_m, altitude_m, site.earth_radius_m)
         .map_err(|_| IntersectionFailure::Unreachable)?;
-    let cs = &site.conformal;
     let measured_xy = plane.project(&measured.geodetic);
-    let sphere_measured = cs.sphere_of_plane(&measured_xy);
-    let measured_chi_rad = sphere_measured.chi_rad();
-    let k_measured = cs.scale_factor_with(&measured_xy, &sphere_measured, measured.geodetic.lat_rad);
+    let sphere_measured = plane.sphere_point(&measured_xy);
+    let measured_lat_offset_rad = measured.geodetic.lat_rad - sphere_measured.chi_rad();
+    let (sin_lat_measured, cos_lat_measured) = measured.geodetic.lat_rad.sin_cos();
+    let k_measured = plane.scale_factor_with_lat(&measured_xy, &sphere_measured, sin_lat_measured, cos_lat_measured);
     let mid = PlaneXy {
         x_m: 0.5 * (site.plane.x_m + measured_xy.x_m),
         y_m: 0.5 * (site.plane.y_m + measured_xy.y_m),
     };
-    let sphere_mid = cs.sphere_of_plane(&mid);
-    let chi_mid = sphere_mid.chi_rad();
+    let sphere_mid = plane.sphere_point(&mid);
     // φ − χ varies slowly: its mean over the two ends starts the midpoint's latitude within 1e-6 rad.
-    let lat_offset = 0.5
-        * ((site.geodetic.lat_rad - site.conformal_lat_rad) + (measured.geodetic.lat_rad - measured_chi_rad));
-    let (sin_lat_mid, cos_lat_mid) = cs.lat_of_sphere(&sphere_mid, chi_mid + lat_offset);
-    let k_mid = cs.scale_factor_sin_cos(&mid, &sphere_mid, sin_lat_mid, cos_lat_mid);
+    let lat_offset = 0.5 * ((site.geodetic.lat_rad - site.conformal_lat_rad) + measured_lat_offset_rad);
+    let (sin_lat_mid, cos_lat_mid) = plane.lat_sin_cos_near(&sphere_mid, lat_offset);
+    let k_mid = plane.scale_factor_with_lat(&mid, &sphere_mid, sin_lat_mid, cos_lat_mid);
     let k = (site.plane_scale + 4.0 * k_mid + k_measured) / 6.0;
     let k_site = site.plane_scale;
     if !(ground.is_finite() && k.is_finite()) {
@@ -497,10 +498,11 @@ fn member<'a>(
     }
     Ok(Member {
         site,
+        plane,
         radar_index: m.radar_index,
         slant_range_m: m.slant_range_m,
         measured,
-        measured_chi_rad,
+        measured_lat_offset_rad,
         circle: Circle { centre: site.plane, radius_m: ground * k, sigma_m: site.sigma_range_m * k_site },
     })
 }
@@ -577,7 +579,7 @@ fn pair_on_earth(
 /// The geodetic starting point of a plane point (`Stereographic::unproject`, with the
 /// latitude iteration started from member `a`'s measured position, which is near).
 fn xy_start(a: &Member, xy: &PlaneXy, altitude_m: f64) -> Geodetic {
-    a.site.conformal.unproject_near(xy, altitude_m, a.measured.geodetic.lat_rad, a.measured_chi_rad)
+    a.plane.unproject_near(xy, altitude_m, a.measured_lat_offset_rad)
 }
 
 /// A pair's outcome as a two-radar reference point (M1–M3).

@@ -24,7 +24,6 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod config;
-pub mod conformal;
 pub mod correction;
 pub mod crlb;
 pub mod earth;

@@ -17,8 +17,8 @@ mod wgs84;
 pub use azimuth::Azimuth;
 pub use frame::{enu_from_polar, polar_from_enu, Enu, LocalFrame};
 pub use polar::{ground_range_m, slant_range_m, GeoError, Polar};
-pub use stereographic::{PlaneXy, Stereographic};
+pub use stereographic::{PlaneXy, SpherePoint, Stereographic};
 pub use wgs84::{
     gaussian_radius_m, meridian_radius_m, prime_vertical_radius_m, Ecef, Geodetic, WGS84_A_M,
-    WGS84_B_M, WGS84_E2, WGS84_F,
+    WGS84_B_M, WGS84_E2, WGS84_F, WGS84_ONE_MINUS_E2,
 };

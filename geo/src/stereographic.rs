@@ -2,7 +2,7 @@
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
-use crate::wgs84::{gaussian_radius_m, prime_vertical_radius_m, Geodetic, WGS84_E2};
+use crate::wgs84::{gaussian_radius_m, prime_vertical_radius_m, Geodetic, WGS84_A_M, WGS84_E2};
 
 /// A point in the system plane, metres: +x east and +y north at the tangent point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,6 +23,12 @@ impl PlaneXy {
 const INV_GAUSS_TOL_RAD: f64 = 1e-14;
 /// PROJ's iteration cap for the same loop; it converges in 3–5 steps for any latitude.
 const INV_GAUSS_MAX_ITER: usize = 20;
+/// A Newton step in sin φ below this ends [`Stereographic::lat_sin_cos_near`]: it converges
+/// quadratically (error after a step of s: ~s² tan φ), so the latitude is then exact to
+/// rounding.
+const NEAR_SIN_LAT_TOL: f64 = 1e-9;
+/// Iteration cap of the same loop; a start from a known nearby latitude needs 2–3 steps.
+const NEAR_LAT_MAX_ITER: usize = 20;
 
 /// The system plane: the oblique (double) stereographic projection tangent at the scenario origin, as
 /// air-traffic surveillance data processors use it (EUROCONTROL ARTAS style): the ellipsoid is mapped
@@ -52,6 +58,8 @@ pub struct Stereographic {
     c: f64,
     /// Gauss map constant K.
     k: f64,
+    /// ln K, for the logarithmic form of the Gauss map ([`Stereographic::lat_sin_cos_near`]).
+    ln_k: f64,
     /// C e / 2.
     ratexp: f64,
     /// First eccentricity e.
@@ -62,6 +70,41 @@ pub struct Stereographic {
     cos_chi0: f64,
     /// Twice the conformal sphere's radius, metres (PROJ's `R2` times a).
     r2_m: f64,
+}
+
+/// A plane point on the Gauss conformal sphere: sin χ, cos χ (χ the conformal latitude) and the
+/// sphere longitude Λ from the origin's meridian ([`Stereographic::sphere_point`]).
+///
+/// It serves the inverse of the plane near a known latitude: [`Stereographic::unproject`] and
+/// [`Stereographic::scale_factor`] recover the geodetic latitude with PROJ's fixed-point
+/// iteration started 0.2° away, and cost ~0.5 µs. The calibrator's range-intersection stage
+/// needs that inverse up to ten times per sample (starting points, the Simpson scale of every
+/// range circle), so [`Stereographic::sphere_point`], [`Stereographic::lat_sin_cos_near`],
+/// [`Stereographic::unproject_near`] and [`Stereographic::scale_factor_with_lat`] compute the
+/// same quantities with the same constants, but
+/// - the plane → sphere step in algebraic form (no trigonometry besides one `atan2`),
+/// - the latitude by Newton's method on the logarithmic form of the Gauss map (no powers),
+///   started from a nearby point whose latitude is known, so it stops after 2–3 steps.
+///
+/// They are `#[inline]` so that the calibrator's per-sample path can inline them across the
+/// crate boundary.
+///
+/// Results agree with the exact inverse to rounding (the test
+/// `near_inverse_agrees_with_the_exact_one` checks 1e-13 relative scale and 1e-6 m out to
+/// 400 km from the origin).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpherePoint {
+    sin_chi: f64,
+    cos_chi: f64,
+    lam_rad: f64,
+}
+
+impl SpherePoint {
+    /// The conformal latitude χ, radians.
+    #[inline]
+    pub fn chi_rad(&self) -> f64 {
+        self.sin_chi.asin()
+    }
 }
 
 /// ((1 − e sin φ)/(1 + e sin φ))^exp, PROJ's `srat`.
@@ -106,6 +149,7 @@ impl Stereographic {
             origin,
             c,
             k,
+            ln_k: k.ln(),
             ratexp,
             e,
             chi0,
@@ -232,6 +276,85 @@ impl Stereographic {
     pub fn scale_factor_at(&self, g: &Geodetic) -> f64 {
         let (chi, lam) = self.sphere_of_geodetic(g);
         (2.0 / self.denom(chi, lam)) * self.gauss_scale(chi, g.lat_rad)
+    }
+
+    /// Conformal latitude χ on the Gauss sphere of a geodetic latitude (the forward Gauss map,
+    /// as [`Stereographic::project`] uses it), radians. With the latitude itself it gives the
+    /// offset φ − χ that starts [`Stereographic::unproject_near`] for nearby plane points.
+    pub fn conformal_lat_rad(&self, lat_rad: f64) -> f64 {
+        self.conformal_lat(lat_rad)
+    }
+
+    /// The Gauss-sphere point of a plane point, for [`Stereographic::lat_sin_cos_near`] and
+    /// [`Stereographic::scale_factor_with_lat`].
+    ///
+    /// The inverse stereographic step in algebraic form: with t = ρ/2R (ρ the plane distance
+    /// from the origin), the angle c = 2 atan t has cos c = (1 − t²)/(1 + t²) and
+    /// sin c / ρ = 2 / (2R (1 + t²)), so no trigonometric call is needed for χ.
+    #[inline]
+    pub fn sphere_point(&self, p: &PlaneXy) -> SpherePoint {
+        let (u, v) = (p.x_m / self.r2_m, p.y_m / self.r2_m);
+        let t2 = u * u + v * v;
+        let inv = 1.0 / (1.0 + t2);
+        let sin_chi = (((1.0 - t2) * self.sin_chi0 + 2.0 * v * self.cos_chi0) * inv).clamp(-1.0, 1.0);
+        let cos_chi = (1.0 - sin_chi * sin_chi).max(0.0).sqrt();
+        let lam_rad = (2.0 * u).atan2(self.cos_chi0 * (1.0 - t2) - 2.0 * v * self.sin_chi0);
+        SpherePoint { sin_chi, cos_chi, lam_rad }
+    }
+
+    /// Geodetic latitude of the sphere point `s` as sin φ and cos φ, the iteration started from
+    /// χ + `lat_offset_rad`, where `lat_offset_rad` is φ − χ at a point nearby (it varies
+    /// slowly: 1e-6 rad over tens of kilometres). A non-finite start falls back to χ.
+    ///
+    /// The Gauss map in logarithmic form is atanh(sin χ) = ln K + C ψ(φ), with ψ the
+    /// isometric latitude atanh(sin φ) − e atanh(e sin φ), whose derivative in sin φ is
+    /// (1 − e²)/((1 − sin²φ)(1 − e² sin²φ)). Newton's method on sin φ solves it with two
+    /// logarithms a step and no powers, where PROJ's fixed-point form (`unproject`) costs two
+    /// `powf` and an `atan` a step and 5–6 steps. The root is the same; 2 steps from a start
+    /// 1e-5 rad off.
+    #[inline]
+    pub fn lat_sin_cos_near(&self, s: &SpherePoint, lat_offset_rad: f64) -> (f64, f64) {
+        let guess_lat_rad = s.chi_rad() + lat_offset_rad;
+        let target = (s.sin_chi.atanh() - self.ln_k) / self.c;
+        let e = self.e;
+        let mut sin_lat = if guess_lat_rad.is_finite() { guess_lat_rad.sin() } else { s.sin_chi };
+        for _ in 0..NEAR_LAT_MAX_ITER {
+            let (one_s2, one_e2s2) = (1.0 - sin_lat * sin_lat, 1.0 - WGS84_E2 * sin_lat * sin_lat);
+            let psi = sin_lat.atanh() - e * (e * sin_lat).atanh();
+            let step = (target - psi) * one_s2 * one_e2s2 / (1.0 - WGS84_E2);
+            sin_lat = (sin_lat + step).clamp(-1.0, 1.0);
+            // Negated so that a NaN step (NaN input) ends the loop too.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(step.abs() >= NEAR_SIN_LAT_TOL) {
+                break;
+            }
+        }
+        (sin_lat, (1.0 - sin_lat * sin_lat).max(0.0).sqrt())
+    }
+
+    /// [`Stereographic::unproject`] of a plane point near one whose geodetic and conformal
+    /// latitudes are known: the latitude by [`Stereographic::lat_sin_cos_near`] with
+    /// `lat_offset_rad` = φ − χ there. The altitude passes through; longitude in [−π, π].
+    #[inline]
+    pub fn unproject_near(&self, p: &PlaneXy, alt_m: f64, lat_offset_rad: f64) -> Geodetic {
+        let s = self.sphere_point(p);
+        let (sin_lat, cos_lat) = self.lat_sin_cos_near(&s, lat_offset_rad);
+        Geodetic {
+            lat_rad: sin_lat.atan2(cos_lat),
+            lon_rad: wrap_pi(self.origin.lon_rad + s.lam_rad / self.c),
+            alt_m,
+        }
+    }
+
+    /// [`Stereographic::scale_factor`] at plane point `p` whose sphere point is `s`
+    /// ([`Stereographic::sphere_point`]) and whose geodetic latitude φ is known, given as
+    /// sin φ and cos φ: (1 + ρ²/(2R)²) · R C cos χ / (N cos φ), without the inverse iteration.
+    #[inline]
+    pub fn scale_factor_with_lat(&self, p: &PlaneXy, s: &SpherePoint, sin_lat: f64, cos_lat: f64) -> f64 {
+        let rho2 = p.x_m * p.x_m + p.y_m * p.y_m;
+        let k_stereo = 1.0 + rho2 / (self.r2_m * self.r2_m);
+        let n = WGS84_A_M / (1.0 - WGS84_E2 * sin_lat * sin_lat).sqrt();
+        k_stereo * (self.sphere_radius_m() * self.c * s.cos_chi / (n * cos_lat))
     }
 
     /// Scale of the conformal map ellipsoid → Gauss sphere: R C cos χ / (N cos φ).
@@ -469,6 +592,39 @@ mod tests {
         assert!(south.convergence_at_rad(&Geodetic::from_degrees(-33.9, 152.0, 0.0)) > 0.0);
     }
 
+    /// The inverse near a known latitude against the exact one, started from a point 30 km away.
+    #[test]
+    fn near_inverse_agrees_with_the_exact_one() {
+        for origin in [(52.0, 5.0), (35.7, 139.7), (-33.9, 18.4), (0.0, 0.0), (78.0, 15.0)] {
+            let plane = Stereographic::new(Geodetic::from_degrees(origin.0, origin.1, 0.0));
+            for i in -6..=6 {
+                for j in -6..=6 {
+                    let p = PlaneXy { x_m: i as f64 * 50e3 + 1234.5, y_m: j as f64 * 50e3 - 777.0 };
+                    let exact = plane.unproject(&p, 9000.0);
+                    let near = plane.unproject(&PlaneXy { x_m: p.x_m + 20e3, y_m: p.y_m - 22e3 }, 0.0);
+                    let offset = near.lat_rad - plane.conformal_lat_rad(near.lat_rad);
+                    let fast = plane.unproject_near(&p, 9000.0, offset);
+                    let dist = fast.to_ecef().distance_m(&exact.to_ecef());
+                    assert!(
+                        dist < 1e-6,
+                        "{origin:?} {p:?} {dist} dlat {} dlon {}",
+                        fast.lat_rad - exact.lat_rad,
+                        fast.lon_rad - exact.lon_rad
+                    );
+                    assert_eq!(fast.alt_m, 9000.0);
+                    let s = plane.sphere_point(&p);
+                    let (sin_lat, cos_lat) = fast.lat_rad.sin_cos();
+                    let k = plane.scale_factor_with_lat(&p, &s, sin_lat, cos_lat);
+                    let k_exact = plane.scale_factor(&p);
+                    assert!((k / k_exact - 1.0).abs() < 1e-13, "{origin:?} {p:?} {k} {k_exact}");
+                    // The forward map agrees with the sphere point of the projection.
+                    let chi = plane.conformal_lat_rad(exact.lat_rad);
+                    assert!((chi - s.chi_rad()).abs() < 1e-13);
+                }
+            }
+        }
+    }
+
     #[test]
     fn nan_does_not_panic() {
         let s = Stereographic::new(Geodetic::from_degrees(50.0, 8.0, 0.0));
@@ -498,6 +654,30 @@ mod tests {
                 y_m: 0.0
             })
             .is_nan());
+        // The inverse near a known latitude: NaN in, NaN out, and a NaN start falls back to χ.
+        let nan_xy = PlaneXy {
+            x_m: f64::NAN,
+            y_m: 0.0,
+        };
+        let g = s.unproject_near(&nan_xy, 5.0, 0.001);
+        assert!(g.lat_rad.is_nan() && g.lon_rad.is_nan());
+        let sp = s.sphere_point(&nan_xy);
+        assert!(s.scale_factor_with_lat(&nan_xy, &sp, 0.7, 0.7).is_nan());
+        let p = PlaneXy {
+            x_m: 10e3,
+            y_m: -5e3,
+        };
+        let g = s.unproject_near(&p, 0.0, f64::NAN);
+        let want = s.unproject(&p, 0.0);
+        assert!((g.lat_rad - want.lat_rad).abs() < 1e-14, "{g:?} {want:?}");
+        let _ = s.unproject_near(
+            &PlaneXy {
+                x_m: f64::INFINITY,
+                y_m: 0.0,
+            },
+            0.0,
+            0.0,
+        );
         let bad = Stereographic::new(Geodetic {
             lat_rad: f64::NAN,
             lon_rad: 0.0,

@@ -11,7 +11,9 @@ pub const WGS84_B_M: f64 = WGS84_A_M * (1.0 - WGS84_F);
 pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 
 /// 1 − e² = (1 − f)², computed without the cancellation of `1.0 - WGS84_E2`.
-const E2M: f64 = (1.0 - WGS84_F) * (1.0 - WGS84_F);
+pub const WGS84_ONE_MINUS_E2: f64 = (1.0 - WGS84_F) * (1.0 - WGS84_F);
+/// [`WGS84_ONE_MINUS_E2`], short for the formulas below.
+const E2M: f64 = WGS84_ONE_MINUS_E2;
 /// e⁴.
 const E4: f64 = WGS84_E2 * WGS84_E2;
 /// Beyond this distance from the centre the earth is a point (GeographicLib's bound, 2a/ε);
