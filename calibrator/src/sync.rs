@@ -46,7 +46,8 @@
 //! orders them behind per-radar watermarks). The synchronizer's clock is the newest
 //! measurement time it has seen; [`Synchronizer::advance_to`] moves it without a plot.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap, VecDeque};
 
 use boresight_geo::{polar_from_enu, Azimuth, Ecef, Enu};
 use boresight_wire::{Plot, PlotFlags};
@@ -231,7 +232,34 @@ pub struct Synchronizer {
     next_anonymous: u64,
     now_ns: i64,
     pub stats: SyncStats,
+    /// Its `deadlines`: (deadline, aircraft) of waiting samples, earliest first: every waiting sample has an
+    /// entry at or before its deadline (entries of finished samples are skipped), so
+    /// `expire` visits only the aircraft with something due, not all of them at every plot
+    /// (at 10,000 aircraft the full scan was most of the calibrator's 130 µs per plot).
+    /// Rebuilt from `aircraft` after a restore.
+    #[serde(skip)]
+    index: SyncIndex,
 }
+
+/// What the synchronizer derives from its state to avoid scanning every aircraft; not part
+/// of the state (never persisted, ignored by equality).
+#[derive(Debug, Clone, Default)]
+struct SyncIndex {
+    deadlines: BinaryHeap<Reverse<(i64, AircraftKey)>>,
+    deadlines_built: bool,
+    /// Measurement time of the last purge: silent aircraft are looked for once a second
+    /// (they are kept for at least a minute), not at every plot.
+    last_purge_ns: Option<i64>,
+}
+
+impl PartialEq for SyncIndex {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// How often (measurement time) `purge` looks for silent aircraft.
+const PURGE_PERIOD_NS: i64 = 1_000_000_000;
 
 fn max_gap_ns(site: &SiteGeometry, cfg: &SyncConfig) -> i64 {
     (cfg.max_gap_scans * site.scan_period_s * 1e9).round() as i64
@@ -281,6 +309,7 @@ impl Synchronizer {
                         Some(tp) => {
                             if let Some(key) = self.associate(sites, cfg, radar, plot, &tp) {
                                 self.add_plot(sites, cfg, key, radar, tp, &mut out);
+                                self.queue_deadline(key);
                             }
                         }
                     }
@@ -563,10 +592,30 @@ impl Synchronizer {
         }
     }
 
+    /// Queues the earliest deadline of `key`'s waiting samples (see `deadlines`).
+    fn queue_deadline(&mut self, key: AircraftKey) {
+        if let Some(d) = self.aircraft.get(&key).and_then(|t| t.pending.iter().map(|p| p.deadline_ns).min()) {
+            self.index.deadlines.push(Reverse((d, key)));
+        }
+    }
+
     /// Samples whose wait is over (their deadline is behind the clock).
     fn expire(&mut self, out: &mut Vec<Sample>) {
+        if !self.index.deadlines_built {
+            let keys: Vec<AircraftKey> = self.aircraft.keys().copied().collect();
+            self.index.deadlines.clear();
+            for key in keys {
+                self.queue_deadline(key);
+            }
+            self.index.deadlines_built = true;
+        }
         let now = self.now_ns;
-        for (&key, track) in self.aircraft.iter_mut() {
+        while let Some(&Reverse((due, key))) = self.index.deadlines.peek() {
+            if due >= now {
+                break;
+            }
+            self.index.deadlines.pop();
+            let Some(track) = self.aircraft.get_mut(&key) else { continue };
             if track.pending.iter().all(|p| p.deadline_ns >= now) {
                 continue;
             }
@@ -577,11 +626,17 @@ impl Synchronizer {
                 self.stats.waits_expired += p.waiting.len() as u64;
                 finish(&mut self.stats, key, p, out);
             }
+            // The samples still waiting keep an entry.
+            self.queue_deadline(key);
         }
     }
 
     /// Forgets aircraft silent for three maximum gaps (at least a minute).
     fn purge(&mut self, sites: &[SiteGeometry], cfg: &SyncConfig) {
+        if self.index.last_purge_ns.is_some_and(|t| self.now_ns >= t && self.now_ns - t < PURGE_PERIOD_NS) {
+            return;
+        }
+        self.index.last_purge_ns = Some(self.now_ns);
         let longest = sites.iter().map(|s| max_gap_ns(s, cfg)).max().unwrap_or(0);
         let after = (3 * longest).max(60_000_000_000);
         let now = self.now_ns;
