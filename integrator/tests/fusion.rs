@@ -237,6 +237,25 @@ fn the_spatial_index_changes_nothing() {
 }
 
 #[test]
+fn a_plot_an_hour_in_the_future_is_rejected_and_deletes_no_track() {
+    let s = default_scenario(6);
+    let batches = s.batches();
+    let t = table(&s);
+    let (clean, clean_stats) = run(&s, TrackerConfig::corrected_tight_gate(), &batches, &t);
+    // The same stream with one garbage copy of a mid-stream plot, an hour ahead, sent just
+    // before the original (same sequence number, so the original still follows in order).
+    let k = batches.len() / 2;
+    let mut dirty = batches.clone();
+    let original = dirty[k][0];
+    let garbage = Plot { measured_utc_ns: original.measured_utc_ns + 3_600_000_000_000, ..original };
+    dirty.insert(k, vec![garbage]);
+    let (out, st) = run(&s, TrackerConfig::corrected_tight_gate(), &dirty, &t);
+    assert_eq!(st.rejected(Rejection::Invalid(PlotRejection::TimeJump)), 1);
+    assert_eq!(st.tracks_deleted, clean_stats.tracks_deleted);
+    assert_eq!(out, clean);
+}
+
+#[test]
 fn the_prefilter_changes_nothing() {
     // Sector batches and, with a lagging radar, out-of-sequence single plots.
     let s = default_scenario(4);

@@ -116,11 +116,13 @@ pub enum PlotRejection {
     TimeBackwards,
     #[error("sequence number repeated (duplicate plot)")]
     Duplicate,
+    #[error("measurement time more than {} s ahead of every radar's stream, not confirmed by another radar", MAX_FORWARD_JUMP_NS / 1_000_000_000)]
+    TimeJump,
 }
 
 impl PlotRejection {
     /// Every reason, for counters indexed by reason.
-    pub const ALL: [PlotRejection; 11] = [
+    pub const ALL: [PlotRejection; 12] = [
         Self::UnknownRadar,
         Self::NonFinite,
         Self::RangeOutOfBounds,
@@ -132,6 +134,7 @@ impl PlotRejection {
         Self::CorrectionOutOfBounds,
         Self::TimeBackwards,
         Self::Duplicate,
+        Self::TimeJump,
     ];
     /// Short stable name for reports (snake_case).
     pub fn name(self) -> &'static str {
@@ -147,6 +150,7 @@ impl PlotRejection {
             Self::CorrectionOutOfBounds => "correction_out_of_bounds",
             Self::TimeBackwards => "time_backwards",
             Self::Duplicate => "duplicate",
+            Self::TimeJump => "time_jump",
         }
     }
     pub fn index(self) -> usize {
@@ -225,16 +229,65 @@ impl Plot {
 /// Per-radar ordering check every consumer runs after [`Plot::validate`]:
 /// each radar's plots come in measurement-time order with increasing
 /// sequence numbers. Counts the gaps in sequence numbers (plots lost on the way).
+///
+/// It also guards the consumers' clocks: a plot measured more than
+/// [`MAX_FORWARD_JUMP_NS`] after the newest plot of every radar would move a tracker's
+/// clock so far that every track falls due for deletion (a garbage timestamp, or one radar's
+/// clock off by an hour). Such a plot is rejected ([`PlotRejection::TimeJump`]) unless the
+/// new time is confirmed: by another radar's plot near it (several radars), or by
+/// [`JUMP_CONFIRMATIONS`] consecutive plots of the only radar. A genuine jump of the whole
+/// picture (a recording with a pause) then costs the first plot(s) of the first radar to
+/// jump, counted.
 #[derive(Debug, Clone, Default)]
 pub struct PlotOrderCheck {
     last: Vec<Option<(i64, u64)>>,
     /// Plots missing according to sequence-number gaps, per radar index.
     pub gaps: Vec<u64>,
+    /// Newest accepted measurement time over all radars.
+    newest_ns: Option<i64>,
+    /// Per radar: the latest rejected far-ahead plot (time, sequence) and how many
+    /// consecutive ones agreed with it.
+    jump: Vec<Option<(i64, u64, u32)>>,
 }
+
+/// How far ahead of every radar's newest plot a plot may be without confirmation: four
+/// scans of the slowest surveillance radar.
+pub const MAX_FORWARD_JUMP_NS: i64 = 60_000_000_000;
+/// Consecutive plots that confirm a jump when there is only one radar.
+pub const JUMP_CONFIRMATIONS: u32 = 3;
 
 impl PlotOrderCheck {
     pub fn new(radars: &RadarSet) -> Self {
-        Self { last: vec![None; radars.len()], gaps: vec![0; radars.len()] }
+        Self { last: vec![None; radars.len()], gaps: vec![0; radars.len()], newest_ns: None, jump: vec![None; radars.len()] }
+    }
+
+    /// The time-jump guard (see the type's documentation); `Err` leaves the state as it was
+    /// except for the jump candidates.
+    fn check_jump(&mut self, radar_index: usize, plot: &Plot) -> Result<(), PlotRejection> {
+        let t = plot.measured_utc_ns;
+        let Some(newest) = self.newest_ns else { return Ok(()) };
+        if t <= newest.saturating_add(MAX_FORWARD_JUMP_NS) {
+            self.jump[radar_index] = None;
+            return Ok(());
+        }
+        let count = match self.jump[radar_index] {
+            Some((ct, cs, n)) if t >= ct && t - ct <= MAX_FORWARD_JUMP_NS && plot.sequence > cs => n + 1,
+            _ => 1,
+        };
+        self.jump[radar_index] = Some((t, plot.sequence, count));
+        let confirmed = if self.jump.len() == 1 {
+            count >= JUMP_CONFIRMATIONS
+        } else {
+            self.jump
+                .iter()
+                .enumerate()
+                .any(|(q, c)| q != radar_index && c.is_some_and(|(ct, _, _)| (ct - t).abs() <= MAX_FORWARD_JUMP_NS))
+        };
+        if !confirmed {
+            return Err(PlotRejection::TimeJump);
+        }
+        self.jump[radar_index] = None;
+        Ok(())
     }
     /// `radar_index` from [`RadarSet::index_of`]. Accepts the plot and
     /// remembers it, or rejects it without changing state.
@@ -249,14 +302,19 @@ impl PlotOrderCheck {
             if plot.measured_utc_ns < t {
                 return Err(PlotRejection::TimeBackwards);
             }
+            self.check_jump(radar_index, plot)?;
             if plot.sequence != seq + 1 && std::env::var_os("BORESIGHT_DEBUG_GAPS").is_some() {
                 eprintln!("gap radar {} after {} to {}", plot.radar_id, seq, plot.sequence);
             }
             self.gaps[radar_index] += plot.sequence - seq - 1;
-        } else if plot.sequence > 1 {
-            self.gaps[radar_index] += plot.sequence - 1;
+        } else {
+            self.check_jump(radar_index, plot)?;
+            if plot.sequence > 1 {
+                self.gaps[radar_index] += plot.sequence - 1;
+            }
         }
-        *slot = Some((plot.measured_utc_ns, plot.sequence));
+        self.last[radar_index] = Some((plot.measured_utc_ns, plot.sequence));
+        self.newest_ns = Some(self.newest_ns.map_or(plot.measured_utc_ns, |n| n.max(plot.measured_utc_ns)));
         Ok(())
     }
 }
@@ -321,6 +379,58 @@ mod tests {
             mode_s_address: 0x3C660C,
             ..Plot::default()
         }
+    }
+
+    fn at(radar: u16, t_s: f64, seq: u64) -> Plot {
+        Plot { radar_id: radar, measured_utc_ns: 1_700_000_000_000_000_000 + (t_s * 1e9) as i64, sequence: seq, ..good() }
+    }
+
+    #[test]
+    fn a_far_future_timestamp_is_rejected_and_the_stream_goes_on() {
+        let radars = RadarSet::new([1, 2]);
+        let mut c = PlotOrderCheck::new(&radars);
+        assert_eq!(c.check(0, &at(1, 0.0, 1)), Ok(()));
+        assert_eq!(c.check(1, &at(2, 1.0, 1)), Ok(()));
+        // One garbage time an hour ahead: rejected, and the radar's next good plot passes.
+        assert_eq!(c.check(0, &at(1, 3600.0, 2)), Err(PlotRejection::TimeJump));
+        assert_eq!(c.check(0, &at(1, 4.0, 3)), Ok(()));
+        // A radar silent for longer than the jump limit rejoins at the others' time.
+        assert_eq!(c.check(0, &at(1, 50.0, 4)), Ok(()));
+        assert_eq!(c.check(0, &at(1, 100.0, 5)), Ok(()));
+        assert_eq!(c.check(1, &at(2, 100.5, 2)), Ok(()));
+        // A new radar's first plot far ahead is a jump too.
+        let mut c2 = PlotOrderCheck::new(&radars);
+        assert_eq!(c2.check(0, &at(1, 0.0, 1)), Ok(()));
+        assert_eq!(c2.check(1, &at(2, 7200.0, 1)), Err(PlotRejection::TimeJump));
+    }
+
+    #[test]
+    fn one_radar_with_a_wrong_clock_stays_rejected_while_a_confirmed_jump_is_taken() {
+        let radars = RadarSet::new([1, 2]);
+        let mut c = PlotOrderCheck::new(&radars);
+        assert_eq!(c.check(0, &at(1, 0.0, 1)), Ok(()));
+        assert_eq!(c.check(1, &at(2, 0.5, 1)), Ok(()));
+        // Radar 2's clock jumps an hour ahead and stays there: every plot rejected, radar 1 goes on.
+        for k in 0..20u64 {
+            assert_eq!(c.check(1, &at(2, 3600.0 + k as f64, 2 + k)), Err(PlotRejection::TimeJump));
+            assert_eq!(c.check(0, &at(1, 1.0 + k as f64, 2 + k)), Ok(()));
+        }
+        // The whole picture jumps (both radars): the second radar to jump confirms it.
+        let mut c = PlotOrderCheck::new(&radars);
+        assert_eq!(c.check(0, &at(1, 0.0, 1)), Ok(()));
+        assert_eq!(c.check(1, &at(2, 0.5, 1)), Ok(()));
+        assert_eq!(c.check(0, &at(1, 900.0, 2)), Err(PlotRejection::TimeJump));
+        assert_eq!(c.check(1, &at(2, 900.5, 2)), Ok(()));
+        assert_eq!(c.check(0, &at(1, 901.0, 3)), Ok(()));
+        // A single radar confirms a jump by itself after JUMP_CONFIRMATIONS plots.
+        let one = RadarSet::new([1]);
+        let mut c = PlotOrderCheck::new(&one);
+        assert_eq!(c.check(0, &at(1, 0.0, 1)), Ok(()));
+        for k in 0..JUMP_CONFIRMATIONS as u64 - 1 {
+            assert_eq!(c.check(0, &at(1, 900.0 + k as f64, 2 + k)), Err(PlotRejection::TimeJump));
+        }
+        assert_eq!(c.check(0, &at(1, 905.0, 9)), Ok(()));
+        assert_eq!(c.check(0, &at(1, 906.0, 10)), Ok(()));
     }
 
     #[test]
