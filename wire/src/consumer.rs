@@ -15,6 +15,9 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::time::Duration;
 
+/// Batches one live drain delivers at most before the intake flushes and looks for signals.
+pub const MAX_LIVE_BATCHES_PER_DRAIN: usize = 256;
+
 /// Plots the deterministic intake holds at most before it stops taking batches of radars
 /// that are ahead of the slowest one.
 pub const MAX_PENDING_PLOTS: usize = 200_000;
@@ -200,20 +203,24 @@ impl PlotIntake {
         let guard = waitset
             .attach_notification(listener)
             .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("attach: {e:?}") })?;
+        let mut more = false;
         loop {
             // Drain first: plots may have been sent before we attached.
-            self.drain(sink)?;
+            more |= self.drain(sink)?;
             sink.flush();
-            if self.all_ended() && self.merge.as_ref().is_none_or(|m| m.is_finished()) {
+            if self.all_ended() && self.merge.as_ref().is_none_or(|m| m.is_finished()) && !more {
                 return Ok(IntakeEnd::AllStreamsEnded);
             }
+            // Batches left waiting by a bounded drain: only look for signals, do not sleep.
+            let timeout = if more { Duration::ZERO } else { self.tick };
+            more = false;
             let mut woke = false;
             let result = waitset.wait_and_process_once_with_timeout(
                 |id| {
                     woke |= id.has_event_from(&guard);
                     CallbackProgression::Continue
                 },
-                self.tick,
+                timeout,
             );
             match result {
                 Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
@@ -227,7 +234,7 @@ impl PlotIntake {
                 // system calls, ~1–2 µs on a VM, that need not delay the plot). The drain at
                 // the top of the loop reads whatever came in between, so nothing waits for
                 // a later event.
-                self.drain(sink)?;
+                more |= self.drain(sink)?;
                 sink.flush();
                 listener.try_wait(|_| {}).map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("{e:?}") })?;
             }
@@ -242,15 +249,19 @@ impl PlotIntake {
     /// Draining one radar's whole queue before the next made most plots arrive seconds out
     /// of sequence under load (62 % of 192,209 in a saturating run at 1,000 aircraft), each
     /// gated against 155 candidate tracks. With one batch waiting, nothing changes.
-    fn drain(&mut self, sink: &mut impl PlotSink) -> Result<(), ServiceError> {
+    ///
+    /// Returns `true` when live delivery stopped at [`MAX_LIVE_BATCHES_PER_DRAIN`] with
+    /// batches possibly still waiting: under sustained overload the queues never empty, and
+    /// the caller must still flush (publish, serve late joiners) and see signals.
+    fn drain(&mut self, sink: &mut impl PlotSink) -> Result<bool, ServiceError> {
         if self.merge.is_some() {
             for k in 0..self.subscribers.len() {
                 self.drain_one(k, sink)?;
             }
             self.release(sink);
-            return Ok(());
+            return Ok(false);
         }
-        loop {
+        for _ in 0..MAX_LIVE_BATCHES_PER_DRAIN {
             for k in 0..self.subscribers.len() {
                 while self.heads[k].is_empty() {
                     if self.take_one(k)?.is_none() {
@@ -262,10 +273,11 @@ impl PlotIntake {
             let oldest = (0..self.heads.len())
                 .filter(|&k| !self.heads[k].is_empty())
                 .min_by_key(|&k| self.heads[k].iter().map(|p| p.measured_utc_ns).max());
-            let Some(k) = oldest else { return Ok(()) };
+            let Some(k) = oldest else { return Ok(false) };
             sink.plots(&self.heads[k]);
             self.heads[k].clear();
         }
+        Ok(true)
     }
 
     /// Deterministic mode: every batch waiting for radar `k` into the watermark merge.

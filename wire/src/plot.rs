@@ -231,13 +231,17 @@ impl Plot {
 /// sequence numbers. Counts the gaps in sequence numbers (plots lost on the way).
 ///
 /// It also guards the consumers' clocks: a plot measured more than
-/// [`MAX_FORWARD_JUMP_NS`] after the newest plot of every radar would move a tracker's
+/// [`MAX_FORWARD_JUMP_NS`] after the newest plot of every radar (plus the time that passed
+/// on the consumer's own clock since that plot was accepted: live data may resume after
+/// any silence) would move a tracker's
 /// clock so far that every track falls due for deletion (a garbage timestamp, or one radar's
 /// clock off by an hour). Such a plot is rejected ([`PlotRejection::TimeJump`]) unless the
-/// new time is confirmed: by another radar's plot near it (several radars), or by
-/// [`JUMP_CONFIRMATIONS`] consecutive plots of the only radar. A genuine jump of the whole
-/// picture (a recording with a pause) then costs the first plot(s) of the first radar to
-/// jump, counted.
+/// new time is confirmed: by another radar's plot near it, or by [`JUMP_CONFIRMATIONS`]
+/// consecutive plots of the radar when no other radar had a plot accepted in the last
+/// [`ACTIVE_WINDOW_NS`] of the consumer's own (monotonic) clock. So a radar with a wrong
+/// clock stays out while the others are live; after an outage of the whole picture (or with
+/// one radar) the stream resumes after a few plots; a recording with a pause costs the first
+/// plot(s) of the first radar to jump. Every rejection is counted.
 #[derive(Debug, Clone, Default)]
 pub struct PlotOrderCheck {
     last: Vec<Option<(i64, u64)>>,
@@ -248,41 +252,50 @@ pub struct PlotOrderCheck {
     /// Per radar: the latest rejected far-ahead plot (time, sequence) and how many
     /// consecutive ones agreed with it.
     jump: Vec<Option<(i64, u64, u32)>>,
+    /// Per radar: CLOCK_MONOTONIC ns when its last plot was accepted (0: never).
+    accepted_mono_ns: Vec<u64>,
+    /// CLOCK_MONOTONIC ns of the last plot accepted from any radar.
+    newest_accepted_mono_ns: u64,
 }
 
 /// How far ahead of every radar's newest plot a plot may be without confirmation: four
 /// scans of the slowest surveillance radar.
 pub const MAX_FORWARD_JUMP_NS: i64 = 60_000_000_000;
-/// Consecutive plots that confirm a jump when there is only one radar.
+/// Consecutive plots that confirm a jump of a radar when no other radar is live.
 pub const JUMP_CONFIRMATIONS: u32 = 3;
+/// A radar counts as live while it had a plot accepted this recently (consumer's clock).
+pub const ACTIVE_WINDOW_NS: u64 = 10_000_000_000;
 
 impl PlotOrderCheck {
     pub fn new(radars: &RadarSet) -> Self {
-        Self { last: vec![None; radars.len()], gaps: vec![0; radars.len()], newest_ns: None, jump: vec![None; radars.len()] }
+        let n = radars.len();
+        Self { last: vec![None; n], gaps: vec![0; n], newest_ns: None, jump: vec![None; n], accepted_mono_ns: vec![0; n], newest_accepted_mono_ns: 0 }
     }
 
     /// The time-jump guard (see the type's documentation); `Err` leaves the state as it was
     /// except for the jump candidates.
-    fn check_jump(&mut self, radar_index: usize, plot: &Plot) -> Result<(), PlotRejection> {
+    fn check_jump(&mut self, radar_index: usize, plot: &Plot, now_mono_ns: u64) -> Result<(), PlotRejection> {
         let t = plot.measured_utc_ns;
         let Some(newest) = self.newest_ns else { return Ok(()) };
-        if t <= newest.saturating_add(MAX_FORWARD_JUMP_NS) {
+        let waited_ns = i64::try_from(now_mono_ns.saturating_sub(self.newest_accepted_mono_ns)).unwrap_or(i64::MAX);
+        if t <= newest.saturating_add(MAX_FORWARD_JUMP_NS).saturating_add(waited_ns) {
             self.jump[radar_index] = None;
             return Ok(());
         }
         let count = match self.jump[radar_index] {
-            Some((ct, cs, n)) if t >= ct && t - ct <= MAX_FORWARD_JUMP_NS && plot.sequence > cs => n + 1,
+            Some((ct, cs, n)) if t >= ct && plot.sequence > cs => n + 1,
             _ => 1,
         };
         self.jump[radar_index] = Some((t, plot.sequence, count));
-        let confirmed = if self.jump.len() == 1 {
-            count >= JUMP_CONFIRMATIONS
-        } else {
-            self.jump
-                .iter()
-                .enumerate()
-                .any(|(q, c)| q != radar_index && c.is_some_and(|(ct, _, _)| (ct - t).abs() <= MAX_FORWARD_JUMP_NS))
-        };
+        let others = (0..self.jump.len()).filter(|&q| q != radar_index);
+        let agreed = others
+            .clone()
+            .any(|q| self.jump[q].is_some_and(|(ct, _, _)| ct.abs_diff(t) <= MAX_FORWARD_JUMP_NS as u64));
+        let others_live = others.clone().any(|q| {
+            let a = self.accepted_mono_ns[q];
+            a != 0 && now_mono_ns.saturating_sub(a) < ACTIVE_WINDOW_NS
+        });
+        let confirmed = agreed || (count >= JUMP_CONFIRMATIONS && !others_live);
         if !confirmed {
             return Err(PlotRejection::TimeJump);
         }
@@ -292,6 +305,11 @@ impl PlotOrderCheck {
     /// `radar_index` from [`RadarSet::index_of`]. Accepts the plot and
     /// remembers it, or rejects it without changing state.
     pub fn check(&mut self, radar_index: usize, plot: &Plot) -> Result<(), PlotRejection> {
+        self.check_at(radar_index, plot, crate::time::monotonic_ns())
+    }
+
+    /// [`PlotOrderCheck::check`] at a given consumer clock (CLOCK_MONOTONIC ns), for tests.
+    pub fn check_at(&mut self, radar_index: usize, plot: &Plot, now_mono_ns: u64) -> Result<(), PlotRejection> {
         let Some(slot) = self.last.get_mut(radar_index) else {
             return Err(PlotRejection::UnknownRadar);
         };
@@ -302,18 +320,20 @@ impl PlotOrderCheck {
             if plot.measured_utc_ns < t {
                 return Err(PlotRejection::TimeBackwards);
             }
-            self.check_jump(radar_index, plot)?;
+            self.check_jump(radar_index, plot, now_mono_ns)?;
             if plot.sequence != seq + 1 && std::env::var_os("BORESIGHT_DEBUG_GAPS").is_some() {
                 eprintln!("gap radar {} after {} to {}", plot.radar_id, seq, plot.sequence);
             }
             self.gaps[radar_index] += plot.sequence - seq - 1;
         } else {
-            self.check_jump(radar_index, plot)?;
+            self.check_jump(radar_index, plot, now_mono_ns)?;
             if plot.sequence > 1 {
                 self.gaps[radar_index] += plot.sequence - 1;
             }
         }
         self.last[radar_index] = Some((plot.measured_utc_ns, plot.sequence));
+        self.accepted_mono_ns[radar_index] = now_mono_ns.max(1);
+        self.newest_accepted_mono_ns = self.newest_accepted_mono_ns.max(now_mono_ns);
         self.newest_ns = Some(self.newest_ns.map_or(plot.measured_utc_ns, |n| n.max(plot.measured_utc_ns)));
         Ok(())
     }
@@ -422,6 +442,28 @@ mod tests {
         assert_eq!(c.check(0, &at(1, 900.0, 2)), Err(PlotRejection::TimeJump));
         assert_eq!(c.check(1, &at(2, 900.5, 2)), Ok(()));
         assert_eq!(c.check(0, &at(1, 901.0, 3)), Ok(()));
+        // Live data after an hour's silence of every radar: the consumer's clock moved an hour
+        // too, so nothing is rejected; a sparse radar (70 s between plots, live) neither.
+        let sec = 1_000_000_000u64;
+        let mut c = PlotOrderCheck::new(&radars);
+        assert_eq!(c.check_at(0, &at(1, 0.0, 1), sec), Ok(()));
+        assert_eq!(c.check_at(1, &at(2, 0.5, 1), sec), Ok(()));
+        assert_eq!(c.check_at(0, &at(1, 3600.0, 2), sec + 3600 * sec), Ok(()));
+        for k in 0..4u64 {
+            let t = 3600.0 + 70.0 * (k + 1) as f64;
+            assert_eq!(c.check_at(0, &at(1, t, 3 + k), sec + (3600 + 70 * (k + 1)) * sec), Ok(()));
+        }
+        // Measurement time two hours ahead after one hour of silence (no radar live): one
+        // radar's consistent plots confirm the new time by themselves; the other follows.
+        let mut c = PlotOrderCheck::new(&radars);
+        assert_eq!(c.check_at(0, &at(1, 0.0, 1), sec), Ok(()));
+        assert_eq!(c.check_at(1, &at(2, 0.5, 1), sec), Ok(()));
+        let later = sec + 3600 * sec;
+        for k in 0..JUMP_CONFIRMATIONS as u64 - 1 {
+            assert_eq!(c.check_at(0, &at(1, 7200.0 + 4.0 * k as f64, 2 + k), later), Err(PlotRejection::TimeJump));
+        }
+        assert_eq!(c.check_at(0, &at(1, 7212.0, 9), later), Ok(()));
+        assert_eq!(c.check_at(1, &at(2, 7213.0, 2), later), Ok(()));
         // A single radar confirms a jump by itself after JUMP_CONFIRMATIONS plots.
         let one = RadarSet::new([1]);
         let mut c = PlotOrderCheck::new(&one);
