@@ -65,7 +65,8 @@ pub struct UniformGrid<P: Copy = ()> {
     cell_m: f64,
     /// Each cell's points with their positions and payloads.
     cells: IntMap<Cell, Vec<(u64, PlaneXy, P)>>,
-    points: IntMap<u64, (Option<Cell>, PlaneXy, P)>,
+    /// The cell of every point (`None`: a non-finite position, in `nowhere`).
+    points: IntMap<u64, Option<Cell>>,
     nowhere: Vec<u64>,
 }
 
@@ -114,11 +115,11 @@ impl<P: Copy> UniformGrid<P> {
             Some(c) => self.cells.entry(c).or_default().push((id, position, payload)),
             None => self.nowhere.push(id),
         }
-        self.points.insert(id, (cell, position, payload));
+        self.points.insert(id, cell);
     }
 
     pub fn remove_point(&mut self, id: u64) -> bool {
-        let Some((cell, _, _)) = self.points.remove(&id) else {
+        let Some(cell) = self.points.remove(&id) else {
             return false;
         };
         match cell {
@@ -182,9 +183,9 @@ impl<P: Copy> UniformGrid<P> {
                 }
             }
             _ => {
-                for (&id, (cell, p, payload)) in &self.points {
-                    if cell.is_some() && Self::within(p, &center, r) && keep(payload) {
-                        out.push(id);
+                for (id, p, payload) in self.cells.values().flatten() {
+                    if Self::within(p, &center, r) && keep(payload) {
+                        out.push(*id);
                     }
                 }
             }

@@ -63,9 +63,6 @@ pub(crate) struct Track {
     /// Measurement time and altitude of the latest plot with a flight level.
     altitude: Option<(i64, f64)>,
     mode_s: ModeS,
-    /// Increases at every change of state: entries of the tracker's queues with an older
-    /// version are stale.
-    pub version: u64,
     /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
     /// at every change of state.
     pub bound: GateBounds,
@@ -95,7 +92,6 @@ impl Track {
             newest: m.origin,
             altitude: None,
             mode_s: ModeS::Unknown,
-            version: 0,
             bound: GateBounds { current: MotionBound::of(&state), previous: None },
             reindex_due_utc_ns: i64::MAX,
             queued_reindex_utc_ns: i64::MAX,
@@ -193,7 +189,6 @@ impl Track {
         self.plot_count = self.plot_count.saturating_add(1);
         self.newest = m.origin;
         self.note_identity(&m);
-        self.version += 1;
         Some(seq)
     }
 

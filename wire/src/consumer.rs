@@ -256,7 +256,7 @@ impl PlotIntake {
     fn drain(&mut self, sink: &mut impl PlotSink) -> Result<bool, ServiceError> {
         if self.merge.is_some() {
             for k in 0..self.subscribers.len() {
-                self.drain_one(k, sink)?;
+                self.drain_one(k)?;
             }
             self.release(sink);
             return Ok(false);
@@ -281,7 +281,7 @@ impl PlotIntake {
     }
 
     /// Deterministic mode: every batch waiting for radar `k` into the watermark merge.
-    fn drain_one(&mut self, k: usize, _sink: &mut impl PlotSink) -> Result<(), ServiceError> {
+    fn drain_one(&mut self, k: usize) -> Result<(), ServiceError> {
         loop {
             // Bounded memory: when many plots wait for a slow radar, a radar that is ahead
             // stays in its shared-memory queue, whose back-pressure then slows its publisher.
