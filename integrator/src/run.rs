@@ -9,7 +9,8 @@
 use crate::{CorrectionTable, Tracker, TrackerConfig};
 use boresight_wire::consumer::{Delivery, IntakeEnd, IntakeStats, PlotIntake, PlotSink};
 use boresight_wire::services::{
-    CorrectionSubscriber, Notifier, ServiceError, Services, TargetPublisher, TARGETS_SERVICE,
+    await_consumers, CorrectionSubscriber, Handshake, Notifier, ServiceError, Services, TargetPublisher,
+    TARGETS_SERVICE,
 };
 use boresight_wire::{monotonic_ns, Plot, RadarSet, RadarSite, SystemOrigin, Target, TargetHeader};
 use serde::{Deserialize, Serialize};
@@ -203,9 +204,8 @@ impl Shell {
     }
 }
 
-/// Handshake with the target consumers (see [`boresight_wire::TargetsReady`]): an empty
-/// target slice every 50 ms (the service keeps no history, so later subscribers need a
-/// new one) until `want` distinct consumers answered. `Ok(false)`: SIGINT/SIGTERM came first.
+/// Handshake with the target consumers (see [`boresight_wire::TargetsReady`] and
+/// [`await_consumers`]), the hello an empty target slice. `Ok(false)`: SIGINT/SIGTERM came first.
 fn target_handshake(
     services: &Services,
     shell: &mut Shell,
@@ -220,29 +220,22 @@ fn target_handshake(
         .subscriber_builder()
         .create()
         .map_err(|e| IntegratorRoleError::Publish(format!("targets ready subscriber: {e:?}")))?;
-    let mut answered = std::collections::BTreeSet::new();
-    let start = Instant::now();
-    let mut last_hello: Option<Instant> = None;
-    loop {
-        if last_hello.is_none_or(|t| t.elapsed() > Duration::from_millis(50)) {
-            shell.publish_slice(&[], false)?;
-            last_hello = Some(Instant::now());
-        }
-        while let Ok(Some(answer)) = answers.receive() {
-            answered.insert(answer.consumer_id);
-        }
-        if answered.len() >= want {
-            return Ok(true);
-        }
-        if start.elapsed() > timeout {
-            return Err(IntegratorRoleError::NoTargetSubscribers {
-                have: answered.len(),
-                want,
-                waited_s: start.elapsed().as_secs_f64(),
-            });
-        }
-        if services.node.wait(Duration::from_millis(2)).is_err() {
-            return Ok(false);
+    let outcome = await_consumers(
+        &services.node,
+        want,
+        timeout,
+        || shell.publish_slice(&[], false),
+        |answered| {
+            while let Ok(Some(answer)) = answers.receive() {
+                answered.insert(answer.consumer_id);
+            }
+        },
+    )?;
+    match outcome {
+        Handshake::Complete => Ok(true),
+        Handshake::Terminated => Ok(false),
+        Handshake::TimedOut { answered, waited } => {
+            Err(IntegratorRoleError::NoTargetSubscribers { have: answered, want, waited_s: waited.as_secs_f64() })
         }
     }
 }

@@ -7,7 +7,7 @@
 
 use crate::simulator::{sector_boundaries, SimulatedRadar, World};
 use boresight_scenario::{Batching, Scenario};
-use boresight_wire::services::{PlotPublisher, ServiceError, Services, PLOTS_SERVICE};
+use boresight_wire::services::{Handshake, PlotPublisher, ServiceError, Services, PLOTS_SERVICE};
 use boresight_wire::{monotonic_ns, Plot, PlotBatchHeader, RadarId};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -147,34 +147,28 @@ impl Outlet {
             .subscriber_builder()
             .create()
             .map_err(|e| PublisherError::Send(format!("ready subscriber: {e:?}")))?;
-        let mut answered = std::collections::BTreeSet::new();
-        let wait_start = Instant::now();
-        let mut last_hello: Option<Instant> = None;
-        while answered.len() < wait_subscribers {
-            if last_hello.is_none_or(|t| t.elapsed() > Duration::from_millis(50)) {
-                self.send(t0_utc_ns, &[], false, stats)?;
-                last_hello = Some(Instant::now());
-            }
-            while let Ok(Some(answer)) = ready.receive() {
-                if answer.radar_id == self.radar_id {
-                    answered.insert(answer.consumer_id);
+        let outcome = boresight_wire::services::await_consumers(
+            &self.services.node,
+            wait_subscribers,
+            wait_timeout,
+            || self.send(t0_utc_ns, &[], false, stats),
+            |answered| {
+                while let Ok(Some(answer)) = ready.receive() {
+                    if answer.radar_id == self.radar_id {
+                        answered.insert(answer.consumer_id);
+                    }
                 }
-            }
-            if answered.len() >= wait_subscribers {
-                break;
-            }
-            if wait_start.elapsed() > wait_timeout {
-                return Err(PublisherError::NoSubscribers {
-                    have: answered.len(),
-                    want: wait_subscribers,
-                    waited_s: wait_start.elapsed().as_secs_f64(),
-                });
-            }
-            if self.services.node.wait(Duration::from_millis(2)).is_err() {
-                return Ok(false);
-            }
+            },
+        )?;
+        match outcome {
+            Handshake::Complete => Ok(true),
+            Handshake::Terminated => Ok(false),
+            Handshake::TimedOut { answered, waited } => Err(PublisherError::NoSubscribers {
+                have: answered,
+                want: wait_subscribers,
+                waited_s: waited.as_secs_f64(),
+            }),
         }
-        Ok(true)
     }
 
     /// Sends one batch (waiting while a consumer is full) and wakes the consumers. A batch

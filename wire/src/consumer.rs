@@ -140,7 +140,7 @@ impl PlotIntake {
                 .map_err(|e| ServiceError::Port { service: PLOTS_SERVICE, cause: format!("ready: {e:?}") })?;
             ready.push((rsvc, rpub, false));
         }
-        let consumer_id = (u64::from(std::process::id()) << 32) ^ monotonic_ns();
+        let consumer_id = crate::services::new_consumer_id();
         let listener = services.listener(&services.plots_event, PLOTS_SERVICE)?;
         let merge = match delivery {
             Delivery::Live => None,

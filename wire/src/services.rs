@@ -214,11 +214,21 @@ impl Services {
     /// The consumers' "connected" answers to one radar's publisher ([`PlotsReady`]).
     pub fn plots_ready(&self, radar_id: RadarId) -> Result<ReadyService, ServiceError> {
         let name = format!("{}/ready", plots_service_name(radar_id));
-        let service_name = ServiceName::new(&name)
-            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{name}: {e:?}") })?;
+        self.ready_service(&name, PLOTS_SERVICE)
+    }
+
+    /// A handshake's answer service (`PlotsReady`, `TargetsReady`): answers from every
+    /// consumer, read by the one sender; only the newest answers matter.
+    fn ready_service<T: std::fmt::Debug + ZeroCopySend + 'static>(
+        &self,
+        name: &str,
+        service: &'static str,
+    ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, ServiceError> {
+        let service_name = ServiceName::new(name)
+            .map_err(|e| ServiceError::Service { service, cause: format!("{name}: {e:?}") })?;
         self.node
             .service_builder(&service_name)
-            .publish_subscribe::<PlotsReady>()
+            .publish_subscribe::<T>()
             .max_publishers(qos::MAX_SUBSCRIBERS + 2)
             .max_subscribers(2)
             .max_nodes(qos::MAX_NODES)
@@ -226,7 +236,7 @@ impl Services {
             .subscriber_max_buffer_size(qos::MAX_SUBSCRIBERS * 4)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| ServiceError::Service { service: PLOTS_SERVICE, cause: format!("{name}: {e:?}") })
+            .map_err(|e| ServiceError::Service { service, cause: format!("{name}: {e:?}") })
     }
 
     /// A plot publisher that waits (never drops) when a subscriber is full, up to
@@ -309,23 +319,13 @@ impl Services {
             .publisher_builder()
             .create()
             .map_err(|e| ServiceError::Port { service: TARGETS_SERVICE, cause: format!("ready: {e:?}") })?;
-        let consumer_id = (u64::from(std::process::id()) << 32) ^ crate::time::monotonic_ns();
+        let consumer_id = new_consumer_id();
         Ok(TargetReceiver { subscriber, ready, consumer_id, answered: false })
     }
 
     /// The target consumers' "connected" answers to the integrator ([`TargetsReady`]).
     pub fn targets_ready(&self) -> Result<TargetsReadyService, ServiceError> {
-        self.node
-            .service_builder(&service_name(TARGETS_READY_SERVICE)?)
-            .publish_subscribe::<TargetsReady>()
-            .max_publishers(qos::MAX_SUBSCRIBERS + 2)
-            .max_subscribers(2)
-            .max_nodes(qos::MAX_NODES)
-            .history_size(0)
-            .subscriber_max_buffer_size(qos::MAX_SUBSCRIBERS * 4)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| ServiceError::Service { service: TARGETS_READY_SERVICE, cause: format!("{e:?}") })
+        self.ready_service(TARGETS_READY_SERVICE, TARGETS_READY_SERVICE)
     }
     pub fn notifier(&self, ev: &event::PortFactory<ipc::Service>, service: &'static str) -> Result<Notifier, ServiceError> {
         ev.notifier_builder()
@@ -341,6 +341,56 @@ impl Services {
     pub fn plot_subscriber_count(plots: &PlotService) -> usize {
         plots.dynamic_config().number_of_subscribers()
     }
+}
+
+/// How [`await_consumers`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Handshake {
+    /// The wanted number of distinct consumers answered.
+    Complete,
+    /// SIGINT/SIGTERM came first.
+    Terminated,
+    /// The timeout passed with `answered` consumers.
+    TimedOut { answered: usize, waited: std::time::Duration },
+}
+
+/// The sending side of a readiness handshake ([`PlotsReady`], [`TargetsReady`]): `hello`
+/// (an empty batch) at once and every 50 ms, since the service keeps no history and a
+/// consumer that subscribes later needs a new one; `poll` adds the ids of the consumers
+/// that answered; done when `want` distinct ones did. Between polls it waits 2 ms on the
+/// node, which a termination signal ends. `want == 0` is complete at once.
+pub fn await_consumers<E>(
+    node: &Node<ipc::Service>,
+    want: usize,
+    timeout: std::time::Duration,
+    mut hello: impl FnMut() -> Result<(), E>,
+    mut poll: impl FnMut(&mut std::collections::BTreeSet<u64>),
+) -> Result<Handshake, E> {
+    let mut answered = std::collections::BTreeSet::new();
+    let start = std::time::Instant::now();
+    let mut last_hello: Option<std::time::Instant> = None;
+    while answered.len() < want {
+        if last_hello.is_none_or(|t| t.elapsed() > std::time::Duration::from_millis(50)) {
+            hello()?;
+            last_hello = Some(std::time::Instant::now());
+        }
+        poll(&mut answered);
+        if answered.len() >= want {
+            break;
+        }
+        if start.elapsed() > timeout {
+            return Ok(Handshake::TimedOut { answered: answered.len(), waited: start.elapsed() });
+        }
+        if node.wait(std::time::Duration::from_millis(2)).is_err() {
+            return Ok(Handshake::Terminated);
+        }
+    }
+    Ok(Handshake::Complete)
+}
+
+/// A consumer's id in the handshakes: distinct per process and per port.
+pub(crate) fn new_consumer_id() -> u64 {
+    (u64::from(std::process::id()) << 32) ^ crate::time::monotonic_ns()
 }
 
 /// Retries of a full queue that are left to iceoryx2's own wait (a `sched_yield` each)
