@@ -118,6 +118,22 @@ impl SiteGeometry {
         self.locate_at_altitude(slant_range_m, azimuth, alt_m).map(|p| p.ecef)
     }
 
+    /// The checked inputs' spherical-earth triangle, the start of both position solvers:
+    /// (a, b, sin ε) with a, b the site's and the target's distances from the centre of the
+    /// site's sphere and ε the elevation of the line of sight on it.
+    fn spherical_elevation(&self, slant_range_m: f64, azimuth: Azimuth, alt_m: f64) -> Result<(f64, f64, f64), EarthError> {
+        if !(slant_range_m.is_finite() && slant_range_m > 0.0 && alt_m.is_finite() && azimuth.is_finite()) {
+            return Err(EarthError::NonFinite);
+        }
+        let a = self.earth_radius_m + self.geodetic.alt_m;
+        let b = self.earth_radius_m + alt_m;
+        let sin_el = (b * b - a * a - slant_range_m * slant_range_m) / (2.0 * a * slant_range_m);
+        if !(-1.0..=1.0).contains(&sin_el) {
+            return Err(EarthError::Unreachable);
+        }
+        Ok((a, b, sin_el))
+    }
+
     /// The point at geodetic height `alt_m` that this radar sees at `slant_range_m` and
     /// `azimuth`, with its geodetic coordinates and tangent axes.
     ///
@@ -136,15 +152,7 @@ impl SiteGeometry {
         azimuth: Azimuth,
         alt_m: f64,
     ) -> Result<SurfacePoint, EarthError> {
-        if !(slant_range_m.is_finite() && slant_range_m > 0.0 && alt_m.is_finite() && azimuth.is_finite()) {
-            return Err(EarthError::NonFinite);
-        }
-        let a = self.earth_radius_m + self.geodetic.alt_m;
-        let b = self.earth_radius_m + alt_m;
-        let sin_el = (b * b - a * a - slant_range_m * slant_range_m) / (2.0 * a * slant_range_m);
-        if !(-1.0..=1.0).contains(&sin_el) {
-            return Err(EarthError::Unreachable);
-        }
+        let (a, b, sin_el) = self.spherical_elevation(slant_range_m, azimuth, alt_m)?;
         // Spherical start: the earth angle ψ between the verticals of site and target, then
         // the great-circle point at ψ on bearing θ from the site.
         let cos_el = (1.0 - sin_el * sin_el).sqrt();
@@ -204,15 +212,7 @@ impl SiteGeometry {
         azimuth: Azimuth,
         alt_m: f64,
     ) -> Result<Ecef, EarthError> {
-        if !(slant_range_m.is_finite() && slant_range_m > 0.0 && alt_m.is_finite() && azimuth.is_finite()) {
-            return Err(EarthError::NonFinite);
-        }
-        let a = self.earth_radius_m + self.geodetic.alt_m;
-        let b = self.earth_radius_m + alt_m;
-        let sin_el = (b * b - a * a - slant_range_m * slant_range_m) / (2.0 * a * slant_range_m);
-        if !(-1.0..=1.0).contains(&sin_el) {
-            return Err(EarthError::Unreachable);
-        }
+        let (_, _, sin_el) = self.spherical_elevation(slant_range_m, azimuth, alt_m)?;
         let mut el = sin_el.asin();
         for _ in 0..12 {
             let p = self.frame.ecef_from_polar(&Polar { slant_range_m, azimuth, elevation_rad: el });
