@@ -73,34 +73,12 @@ pub fn build(
                     .iter()
                     .find(|e| e.id == r.site.id)
                     .unwrap_or(&missing);
-                RadarReport {
-                    id: r.site.id,
-                    name: r.site.name.clone(),
-                    injected_azimuth_bias_deg: r.azimuth_bias_deg,
-                    estimated_azimuth_bias_deg: e.estimated_azimuth_bias_deg,
-                    estimated_sigma_deg: e.estimated_sigma_deg,
-                    crlb_sigma_deg: e.crlb_sigma_deg,
-                    error_in_crlb_sigmas: e
-                        .crlb_sigma_deg
-                        .map(|c| (e.estimated_azimuth_bias_deg - r.azimuth_bias_deg) / c),
-                    samples: e.samples,
-                    samples_rejected: e.samples_rejected,
-                    state: e.state.clone(),
-                    estimator: e.estimator.clone(),
-                    weighted_bias_deg: e.weighted_bias_deg,
-                    weighted_sigma_deg: e.weighted_sigma_deg,
-                    running_mean_bias_deg: e.running_mean_bias_deg,
-                    running_mean_sigma_deg: e.running_mean_sigma_deg,
-                    plots_published: publishers
-                        .iter()
-                        .filter(|p| p.radar_id == r.site.id)
-                        .map(|p| p.plots_published)
-                        .sum(),
-                    injected_range_bias_m: r.range_bias_m,
-                    injected_range_gain_ppm: Some(r.range_gain_ppm),
-                    injected_time_bias_s: Some(r.time_bias_s),
-                    joint: e.joint.clone(),
-                }
+                let published = publishers
+                    .iter()
+                    .filter(|p| p.radar_id == r.site.id)
+                    .map(|p| p.plots_published)
+                    .sum();
+                RadarReport::of_estimate(r, e, published, true)
             })
             .collect(),
         fusion,

@@ -306,19 +306,7 @@ fn pipeline(args: &LatencyArgs, kr: &KnobReport) -> anyhow::Result<(Percentiles,
     // Subscribed before the integrator starts, so it sees every update.
     let mut subscriber = services.target_receiver()?;
     let listener = services.listener(&services.targets_event, TARGETS_SERVICE)?;
-    let common = [
-        "--prefix".to_string(),
-        run.prefix.clone(),
-        "--json".into(),
-        "--scenario".into(),
-        path.display().to_string(),
-    ];
-    let role_args = |role: &str, extra: &[&str]| -> Vec<String> {
-        let mut v = vec![role.to_string()];
-        v.extend(common.iter().cloned());
-        v.extend(extra.iter().map(|s| s.to_string()));
-        v
-    };
+    let role_args = |role: &str, extra: &[&str]| peer::role_args(role, &run.prefix, &path, extra);
     let started = Instant::now();
     let mut peers: Vec<ManagedProcess> = Vec::new();
     peers.push(peer::spawn_placed(

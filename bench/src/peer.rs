@@ -231,6 +231,21 @@ pub fn spawn_placed(
     Ok(process)
 }
 
+/// A role's command line in a benchmark run: `role --prefix P --json --scenario FILE extra…`,
+/// the arguments every role of one run shares (prefix and scenario) ahead of its own.
+pub fn role_args(role: &str, prefix: &str, scenario: &Path, extra: &[&str]) -> Vec<String> {
+    let mut v = vec![
+        role.to_string(),
+        "--prefix".to_string(),
+        prefix.to_string(),
+        "--json".to_string(),
+        "--scenario".to_string(),
+        scenario.display().to_string(),
+    ];
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
 /// The scheduling policy and CPU count a running child actually has (read from outside).
 pub fn placement_seen(pid: libc::pid_t) -> (bool, usize) {
     // SAFETY: sched_getscheduler / sched_getaffinity on a live child's pid.

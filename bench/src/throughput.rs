@@ -336,19 +336,7 @@ pub fn pipeline_run(
     let services = Services::open(&run.prefix, "bench_targets")?;
     let mut subscriber = services.target_receiver()?;
     let listener = services.listener(&services.targets_event, TARGETS_SERVICE)?;
-    let common = [
-        "--prefix".to_string(),
-        run.prefix.clone(),
-        "--json".into(),
-        "--scenario".into(),
-        path.display().to_string(),
-    ];
-    let role_args = |role: &str, extra: &[&str]| -> Vec<String> {
-        let mut v = vec![role.to_string()];
-        v.extend(common.iter().cloned());
-        v.extend(extra.iter().map(|s| s.to_string()));
-        v
-    };
+    let role_args = |role: &str, extra: &[&str]| peer::role_args(role, &run.prefix, &path, extra);
     let free = Placement::default();
     let mut peers = vec![
         peer::spawn_placed("calibrator", &args.exe, &role_args("calibrator", &[]), free)?,

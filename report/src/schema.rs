@@ -64,6 +64,42 @@ pub struct RadarReport {
 }
 
 impl RadarReport {
+    /// One radar's line of the demo report: what the scenario injected (`spec`) beside the
+    /// calibrator's estimate `e` of it, with `plots_published` from that radar's publisher.
+    /// `simulated_gain_and_clock`: the run simulated the range gain and clock offset, so they
+    /// are reported as injected (a hand-built run leaves them out).
+    pub fn of_estimate(
+        spec: &boresight_scenario::RadarSpec,
+        e: &EstimateReport,
+        plots_published: u64,
+        simulated_gain_and_clock: bool,
+    ) -> Self {
+        Self {
+            id: spec.site.id,
+            name: spec.site.name.clone(),
+            injected_azimuth_bias_deg: spec.azimuth_bias_deg,
+            estimated_azimuth_bias_deg: e.estimated_azimuth_bias_deg,
+            estimated_sigma_deg: e.estimated_sigma_deg,
+            crlb_sigma_deg: e.crlb_sigma_deg,
+            error_in_crlb_sigmas: e
+                .crlb_sigma_deg
+                .map(|c| (e.estimated_azimuth_bias_deg - spec.azimuth_bias_deg) / c),
+            samples: e.samples,
+            samples_rejected: e.samples_rejected,
+            state: e.state.clone(),
+            estimator: e.estimator.clone(),
+            weighted_bias_deg: e.weighted_bias_deg,
+            weighted_sigma_deg: e.weighted_sigma_deg,
+            running_mean_bias_deg: e.running_mean_bias_deg,
+            running_mean_sigma_deg: e.running_mean_sigma_deg,
+            plots_published,
+            injected_range_bias_m: spec.range_bias_m,
+            injected_range_gain_ppm: simulated_gain_and_clock.then_some(spec.range_gain_ppm),
+            injected_time_bias_s: simulated_gain_and_clock.then_some(spec.time_bias_s),
+            joint: e.joint.clone(),
+        }
+    }
+
     /// The calibrator's part of the line, in the form `boresight run` reports it.
     pub fn estimate(&self) -> EstimateReport {
         EstimateReport {
