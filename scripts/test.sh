@@ -2,7 +2,7 @@
 # The one command that runs every test of boresight on a fresh machine:
 #   bash scripts/test.sh
 # It installs what the tests need (a Python virtual environment with the
-# outside reference implementations: pymap3d, pyproj, libasterix), checks the
+# outside reference implementations: pymap3d, pyproj, libasterix, stonesoup), checks the
 # formatting and the lints (warnings are errors), builds the workspace and runs
 # all tests with cargo-nextest (falling back to cargo test).
 set -euo pipefail

@@ -1,11 +1,14 @@
-//! `boresight bench latency | throughput`, and the hidden `bench peer`
+//! `boresight bench latency | throughput | fusion`, and the hidden `bench peer`
 //! that the benchmarks start their peer processes with. The benchmarks live in
-//! `boresight_bench::{latency, throughput}`; this file only parses and prints.
+//! `boresight_bench::{latency, throughput, fusion}`; this file only parses and prints
+//! (and, for `fusion`, hands the bench the demo's evaluator: [`TruthEvaluator`]).
 
+use crate::evaluation::TruthEvaluator;
 use anyhow::Context as _;
-use boresight_bench::{latency, peer, throughput};
-use boresight_scenario::Batching;
+use boresight_bench::{fusion, latency, peer, throughput};
+use boresight_scenario::{Batching, Scenario};
 use clap::Subcommand;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -65,6 +68,34 @@ pub enum PerfCommand {
         /// Only the in-process integrator cost (no pipeline runs).
         #[arg(long)]
         cost_only: bool,
+    },
+    /// The outside comparison: the same plots (same corrections, same plane measurements and
+    /// covariances) through boresight's tracker and Stone Soup's GNN tracker (the test
+    /// environment's Python), both scored by the demo's evaluator, side by side with the
+    /// plots per second of each tracking loop.
+    Fusion {
+        /// Scenario file (TOML); default: the embedded default scenario.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+        /// Simulate only the first this many seconds of the scenario (Stone Soup tracks
+        /// some tens of plots per second).
+        #[arg(long)]
+        duration_s: Option<f64>,
+        /// The Python with Stone Soup; default: $BORESIGHT_PYTHON, else the checkout's
+        /// .venv/bin/python (`bash scripts/setup-python.sh` creates it).
+        #[arg(long)]
+        python: Option<PathBuf>,
+        /// Stone Soup's constant-velocity white-acceleration PSD, m²/s³.
+        #[arg(long)]
+        stonesoup_psd: Option<f64>,
+        /// Stone Soup's M (updates of a holding track to confirm it).
+        #[arg(long)]
+        stonesoup_min_points: Option<u32>,
+        /// Keep the interchange files (measurements, Stone Soup's tracks) in this directory.
+        #[arg(long)]
+        keep_dir: Option<PathBuf>,
     },
     /// A benchmark's peer process (started by the benchmarks themselves).
     #[command(hide = true)]
@@ -144,9 +175,77 @@ pub fn dispatch(cmd: PerfCommand) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        PerfCommand::Fusion {
+            scenario,
+            json,
+            duration_s,
+            python,
+            stonesoup_psd,
+            stonesoup_min_points,
+            keep_dir,
+        } => {
+            let name = scenario
+                .as_ref()
+                .and_then(|p| p.file_stem())
+                .map_or_else(|| "default".into(), |s| s.to_string_lossy().into_owned());
+            let mut scn = Scenario::load(scenario.as_deref())?;
+            if let Some(d) = duration_s {
+                if !(d.is_finite() && d > 0.0) {
+                    anyhow::bail!("--duration-s must be positive, got {d}");
+                }
+                scn.duration_s = scn.duration_s.min(d);
+            }
+            let started = std::time::Instant::now();
+            let truth = TruthEvaluator::simulate(&scn);
+            let metrics = |t: &[boresight_wire::Target]| truth.metrics(t);
+            let scorer = fusion::Scorer {
+                metrics: &metrics,
+                aircraft_observed: truth.intervals.len(),
+                scan_window_ns: truth.scan_window_ns,
+            };
+            let tracker = boresight_integrator::TrackerConfig::corrected_tight_gate();
+            let longest_scan_s = scn
+                .radars
+                .iter()
+                .map(|r| r.site.scan_period_s)
+                .fold(0.0, f64::max);
+            let mut stonesoup = fusion::StoneSoupConfig::like(&tracker, longest_scan_s);
+            if let Some(q) = stonesoup_psd {
+                stonesoup.accel_psd_m2_per_s3 = q;
+            }
+            if let Some(m) = stonesoup_min_points {
+                stonesoup.min_points = m.max(1);
+            }
+            let args = fusion::FusionArgs {
+                python: python.unwrap_or_else(default_python),
+                stonesoup,
+                tracker,
+                calibrator: boresight_calibrator::CalibratorConfig::default(),
+                correction_period_s: 1.0,
+                keep_dir,
+            };
+            let run = fusion::run(&name, &scn, &truth.run.plots, &scorer, &args)?;
+            if json {
+                println!("{}", serde_json::to_string(&run.comparison)?);
+            } else {
+                print!("{}", fusion::render_text(&run.comparison));
+            }
+            eprintln!(
+                "bench fusion: {:.1} s wall",
+                started.elapsed().as_secs_f64()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         PerfCommand::Peer { config } => {
             peer::run_peer(&config)?;
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// $BORESIGHT_PYTHON, else the checkout's `.venv/bin/python` (scripts/setup-python.sh).
+fn default_python() -> PathBuf {
+    std::env::var_os("BORESIGHT_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"))
 }
