@@ -420,12 +420,6 @@ fn run_stonesoup(
         }
         w.flush()?;
     }
-    if !args.python.exists() {
-        bail!(
-            "the Python with Stone Soup is missing: {} (run `bash scripts/setup-python.sh`, or set BORESIGHT_PYTHON)",
-            args.python.display()
-        );
-    }
     let result = Command::new(&args.python)
         .arg(&script)
         .arg(&input)
@@ -567,6 +561,12 @@ pub fn run(
     scorer: &Scorer<'_>,
     args: &FusionArgs,
 ) -> anyhow::Result<FusionRun> {
+    if !args.python.exists() {
+        bail!(
+            "the Python with Stone Soup is missing: {} (run `bash scripts/setup-python.sh`, or set BORESIGHT_PYTHON)",
+            args.python.display()
+        );
+    }
     let stream = corrected_stream(scenario, plots, &args.calibrator, args.correction_period_s)?;
     let plane = *Tracker::new(scenario.sites(), scenario.origin, args.tracker.clone())?.plane();
     let measurer = PlaneMeasurer::new(scenario, &args.tracker, plane);
