@@ -269,6 +269,21 @@ struct BenchAccuracyArgs {
     json: bool,
 }
 
+/// Longest time a command-line option may give, seconds (~31 years): beyond it a timer
+/// overflows, and no run is meant to be that long.
+const MAX_SECONDS: f64 = 1e9;
+
+/// A number of seconds from the command line (`--flag`): finite and within
+/// [`min`, [`MAX_SECONDS`]], or one clear error line.
+fn seconds(flag: &str, value: f64, min: f64) -> anyhow::Result<Duration> {
+    if !(value.is_finite() && (min..=MAX_SECONDS).contains(&value)) {
+        anyhow::bail!(
+            "--{flag} must be a number of seconds within [{min}, {MAX_SECONDS:e}], got {value}"
+        );
+    }
+    Ok(Duration::from_secs_f64(value))
+}
+
 fn load(path: &Option<PathBuf>) -> anyhow::Result<Scenario> {
     Ok(Scenario::load(path.as_deref())?)
 }
@@ -347,7 +362,7 @@ fn publisher(args: PublisherArgs) -> anyhow::Result<ExitCode> {
         radar_id: radar,
         scenario,
         wait_subscribers,
-        wait_timeout: Duration::from_secs_f64(wait_timeout_s.max(0.0)),
+        wait_timeout: seconds("wait-timeout-s", wait_timeout_s, 0.0)?,
         apply_corrections,
     };
     let stats = boresight_publisher::run(&cfg)?;
@@ -385,8 +400,11 @@ fn publish_deployed(args: &PublisherArgs, path: &std::path::Path) -> anyhow::Res
         spec,
         source: boresight_publisher::source::SourceConfig::from_deployed(deployed),
         wait_subscribers: args.wait_subscribers,
-        wait_timeout: Duration::from_secs_f64(args.wait_timeout_s.max(0.0)),
-        duration: args.duration_s.map(|d| Duration::from_secs_f64(d.max(0.0))),
+        wait_timeout: seconds("wait-timeout-s", args.wait_timeout_s, 0.0)?,
+        duration: args
+            .duration_s
+            .map(|d| seconds("duration-s", d, 0.0))
+            .transpose()?,
     };
     let report = boresight_publisher::feeds::run_feed(&cfg)?;
     if args.common.json {
@@ -436,6 +454,12 @@ fn calibrator(args: CalibratorArgs) -> anyhow::Result<ExitCode> {
     let (sites, origin) = radars_of(&common)?;
     let mut cfg = boresight_calibrator::CalibratorRoleConfig::new(&common.prefix, sites, origin);
     cfg.state_path = state;
+    if !(publish_period_s.is_finite() && publish_period_s > 0.0 && publish_period_s <= MAX_SECONDS)
+    {
+        anyhow::bail!(
+            "--publish-period-s must be a positive number of seconds up to {MAX_SECONDS:e}, got {publish_period_s}"
+        );
+    }
     cfg.publish_period_s = publish_period_s;
     cfg.engine.estimator = estimator.kind();
     let report = boresight_calibrator::run(&cfg)?;
@@ -476,12 +500,7 @@ fn integrator(args: IntegratorArgs) -> anyhow::Result<ExitCode> {
     let (sites, origin) = radars_of(&common)?;
     let mut cfg = boresight_integrator::IntegratorRoleConfig::new(&common.prefix, sites, origin);
     cfg.wait_target_subscribers = wait_target_subscribers;
-    if !(wait_timeout_s.is_finite() && wait_timeout_s >= 0.0) {
-        anyhow::bail!(
-            "--wait-timeout-s must be a non-negative number of seconds, got {wait_timeout_s}"
-        );
-    }
-    cfg.wait_timeout = std::time::Duration::from_secs_f64(wait_timeout_s.min(86_400.0));
+    cfg.wait_timeout = seconds("wait-timeout-s", wait_timeout_s, 0.0)?;
     cfg.cat062 = cat062.map(|d| (d, cat062_sac, cat062_sic));
     cfg.delivery = match mode {
         IntegratorMode::Live => boresight_wire::consumer::Delivery::Live,
@@ -570,8 +589,11 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         quiet,
         report,
     } = args;
+    let timeout = seconds("timeout-s", timeout_s, 1.0)?;
+    if let Some(d) = duration {
+        seconds("duration", d, 0.0)?;
+    }
     let deployment = boresight_scenario::deployment::Deployment::from_file(&config)?;
-    let timeout = Duration::from_secs_f64(timeout_s.max(1.0));
     launcher::run_deployment(
         &deployment,
         &config,
@@ -595,8 +617,8 @@ fn demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
         report,
         estimator,
     } = args;
+    let timeout = seconds("timeout-s", timeout_s, 1.0)?;
     let loaded = load(&scenario)?;
-    let timeout = Duration::from_secs_f64(timeout_s.max(1.0));
     let estimator = estimator.map(|e| e.kind().name());
     launcher::demo(
         &loaded,

@@ -19,7 +19,6 @@ use boresight_scenario::Scenario;
 use boresight_wire::services::TARGETS_SERVICE;
 use boresight_wire::{monotonic_ns, RadarId, Services, Target};
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -145,7 +144,9 @@ impl Plan {
             duration_args.push(d.to_string());
         }
         // Belt and braces for live sources: the publishers stop themselves after `duration`.
-        let stop_publishers_after = duration.map(|d| Duration::from_secs_f64(d.max(0.0) + 5.0));
+        // The CLI checked `duration` (finite, at most 1e9 s); a bad value here stops nothing.
+        let stop_publishers_after =
+            duration.and_then(|d| Duration::try_from_secs_f64(d.max(0.0) + 5.0).ok());
         Self::pipeline(
             vec!["--config".into(), config_path.display().to_string()],
             mode,
@@ -334,7 +335,7 @@ pub fn demo(
             );
         }
         let text = || boresight_report::text::render_text(&report);
-        emit_report(&report, json, text, report.plots.lost)
+        emit_report(&report, json, text, report::data_lost(&report.plots))
     })
 }
 
@@ -395,10 +396,11 @@ fn run_fleet(
             },
             Duration::from_millis(10),
         );
-        if matches!(
-            woke,
-            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt)
-        ) {
+        // A stop and continue of the launcher interrupts the wait too: only SIGINT/SIGTERM
+        // stop the run.
+        if woke.as_ref().is_ok_and(|r| {
+            boresight_wire::signals::classify(r) == boresight_wire::signals::Wake::Terminate
+        }) {
             fleet.stop_all();
             return Ok(Outcome::Interrupted);
         }
@@ -611,6 +613,16 @@ pub fn run_deployment(
     progress: bool,
     report_dir: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
+    // A recording that cannot be one (missing, a directory, a FIFO, empty) is refused before
+    // any process starts, with the radar and the reason.
+    for r in &deployment.radars {
+        use boresight_publisher::source::{check_recording, SourceSpec};
+        let spec = SourceSpec::parse(&r.source)?;
+        if let SourceSpec::File(path) | SourceSpec::Pcap(path) = &spec {
+            check_recording(path)
+                .map_err(|cause| anyhow::anyhow!("radar {} source {spec}: {cause}", r.site.id))?;
+        }
+    }
     if !all_sources_recorded(deployment) && duration.is_none() {
         eprintln!("launcher: live sources run until Ctrl-C (or give --duration S)");
     }
@@ -633,24 +645,25 @@ pub fn run_deployment(
             );
         }
         let text = || boresight_report::text::render_run_text(&report);
-        emit_report(&report, json, text, report.plots.lost)
+        emit_report(&report, json, text, report::data_lost(&report.plots))
     })
 }
 
 /// Prints a finished run's report (one JSON object with `--json`, else the text for a
-/// person) and gives the exit code: 3 when any plot was lost, so a script cannot miss it.
+/// person) and gives the exit code: 3 when data was lost ([`report::data_lost`]), so a
+/// script cannot miss it.
 fn emit_report<R: serde::Serialize>(
     report: &R,
     json: bool,
     text: impl FnOnce() -> String,
-    plots_lost: u64,
+    data_lost: bool,
 ) -> anyhow::Result<ExitCode> {
     if json {
         println!("{}", serde_json::to_string(report)?);
     } else {
         print!("{}", text());
     }
-    Ok(if plots_lost == 0 {
+    Ok(if !data_lost {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(3)

@@ -4,6 +4,7 @@
 use crate::evaluation::{FusionRuns, TruthEvaluator};
 use boresight_calibrator::{CalibratorReport, EstimateReport};
 use boresight_integrator::IntegratorReport;
+use boresight_publisher::source::SourceStats;
 use boresight_publisher::PublisherStats;
 use boresight_report::{
     DeploymentSummary, Frame, FusionBlock, PageReport, PlotCounts, ProcessReport, RadarReport,
@@ -25,7 +26,6 @@ pub fn build(
     wall_s: f64,
 ) -> Report {
     let published: u64 = publishers.iter().map(|p| p.plots_published).sum();
-    let received = calibrator.plots_received.min(integrator.plots_received);
     let aircraft =
         scenario.targets.len() + scenario.traffic.as_ref().map_or(0, |t| t.count as usize);
     Report {
@@ -41,14 +41,12 @@ pub fn build(
             aircraft,
         },
         wall_s,
-        plots: PlotCounts {
+        plots: plot_counts(
             published,
-            received,
-            lost: published.saturating_sub(received),
-            rejected: calibrator.plots_rejected.max(integrator.plots_rejected),
-            calibrator_received: calibrator.plots_received,
-            integrator_received: integrator.plots_received,
-        },
+            calibrator,
+            integrator,
+            publishers.iter().map(|p| (p, None)),
+        ),
         radars: scenario
             .radars
             .iter()
@@ -113,6 +111,45 @@ pub fn build(
     }
 }
 
+/// The plot counts of a run: what the publishers sent, what every consumer received, and
+/// every plot lost on the way, by where (docs/architecture.md, "Faults").
+fn plot_counts<'a>(
+    published: u64,
+    calibrator: &CalibratorReport,
+    integrator: &IntegratorReport,
+    feeds: impl Iterator<Item = (&'a PublisherStats, Option<&'a SourceStats>)>,
+) -> PlotCounts {
+    let received = calibrator.plots_received.min(integrator.plots_received);
+    let mut counts = PlotCounts {
+        published,
+        received,
+        lost_in_transit: published.saturating_sub(received),
+        rejected: calibrator.plots_rejected.max(integrator.plots_rejected),
+        calibrator_received: calibrator.plots_received,
+        integrator_received: integrator.plots_received,
+        ..Default::default()
+    };
+    for (p, source) in feeds {
+        counts.lost_unsent += p.plots_unsent;
+        if p.terminated {
+            counts.publishers_terminated.push(p.radar_id);
+        }
+        if let Some(s) = source {
+            counts.lost_in_sources += s.plots_lost();
+            counts.bytes_skipped += s.bytes_skipped;
+            counts.duplicates_dropped += s.duplicates;
+        }
+    }
+    counts.lost = counts.lost_in_sources + counts.lost_unsent + counts.lost_in_transit;
+    counts
+}
+
+/// Whether a run lost data: a plot lost anywhere, bytes of a recording skipped, or a
+/// publisher that ended before its source was exhausted (exit code 3).
+pub fn data_lost(p: &PlotCounts) -> bool {
+    p.lost > 0 || p.bytes_skipped > 0 || !p.publishers_terminated.is_empty()
+}
+
 /// The report of `boresight run` (real sources): the demo's, without truth.
 pub fn build_run(
     d: &Deployment,
@@ -131,7 +168,16 @@ pub fn build_run(
             .sum::<u64>()
     };
     let published: u64 = d.radars.iter().map(|x| published_of(x.site.id)).sum();
-    let received = calibrator.plots_received.min(integrator.plots_received);
+    // Each feed's publisher and source figures (a result that does not parse counts as
+    // nothing: the launcher checked that every publisher succeeded).
+    let feeds: Vec<(PublisherStats, Option<SourceStats>)> = publishers
+        .iter()
+        .filter_map(|p| {
+            let stats = serde_json::from_value::<PublisherStats>(p.clone()).ok()?;
+            let source = serde_json::from_value::<SourceStats>(p["source"].clone()).ok();
+            Some((stats, source))
+        })
+        .collect();
     let tracks: std::collections::BTreeSet<u64> = targets.iter().map(|t| t.track_id).collect();
     let confirmed: std::collections::BTreeSet<u64> = targets
         .iter()
@@ -145,14 +191,12 @@ pub fn build_run(
             origin_lon_deg: d.origin.lon_deg,
         },
         wall_s,
-        plots: PlotCounts {
+        plots: plot_counts(
             published,
-            received,
-            lost: published.saturating_sub(received),
-            rejected: calibrator.plots_rejected.max(integrator.plots_rejected),
-            calibrator_received: calibrator.plots_received,
-            integrator_received: integrator.plots_received,
-        },
+            calibrator,
+            integrator,
+            feeds.iter().map(|(p, s)| (p, s.as_ref())),
+        ),
         radars: d
             .radars
             .iter()

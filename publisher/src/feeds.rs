@@ -81,10 +81,45 @@ pub fn run_feed(cfg: &FeedConfig) -> Result<FeedReport, PublisherError> {
     }
     outlet.send(last_watermark, &[], true, &mut stats)?;
     stats.wall_s = started.elapsed().as_secs_f64();
+    let source_stats = source.stats().clone();
+    // A recording that gave no plot of this radar is a wrong file, SAC/SIC or format: an
+    // error, not an empty run (a live feed may be quiet for a short run).
+    if source.is_recorded() && !stats.terminated && source_stats.plots == 0 {
+        return Err(PublisherError::Source(no_plot_message(
+            &cfg.spec,
+            &source_stats,
+        )));
+    }
     Ok(FeedReport {
         publisher: stats,
-        source: source.stats().clone(),
+        source: source_stats,
     })
+}
+
+/// Why a recording gave no plot: its counters, most frequent reason first.
+fn no_plot_message(spec: &SourceSpec, s: &SourceStats) -> String {
+    let mut msg = format!(
+        "{spec} holds no plot of radar {} (SAC/SIC {}/{}): {} datagrams, {} bytes read",
+        s.radar_id, s.sac, s.sic, s.datagrams, s.bytes
+    );
+    if s.bytes_skipped > 0 {
+        msg += &format!(", {} bytes skipped as unreadable", s.bytes_skipped);
+    }
+    let mut reasons: Vec<(&String, &u64)> = s.rejected.iter().collect();
+    reasons.sort_by(|a, b| b.1.cmp(a.1));
+    for (reason, n) in reasons.iter().take(3) {
+        let example = s
+            .examples
+            .get(*reason)
+            .and_then(|e| e.first())
+            .map_or(String::new(), |e| format!(" ({e})"));
+        msg += &format!("; {n} × {reason}{example}");
+    }
+    if !s.other_sources.is_empty() {
+        let others: Vec<String> = s.other_sources.keys().cloned().collect();
+        msg += &format!("; records of other radars: {}", others.join(", "));
+    }
+    msg
 }
 
 /// What an emitting publisher did.
@@ -122,9 +157,10 @@ pub fn run_emit(
     let t0 = scenario.start_utc_ns;
     for (batch, azimuth) in &emission {
         if scenario.speed > 0.0 {
-            let due = Duration::from_secs_f64(
+            let due = Duration::try_from_secs_f64(
                 ((batch.watermark_utc_ns - t0) as f64 * 1e-9 / scenario.speed).max(0.0),
-            );
+            )
+            .unwrap_or(Duration::MAX);
             let now = wall0.elapsed();
             if due > now {
                 std::thread::sleep(due - now);

@@ -42,6 +42,10 @@ pub struct PublisherStats {
     pub corrections_rejected: u64,
     /// True when a termination signal ended the run before the source was exhausted.
     pub terminated: bool,
+    /// Plots of the source that were never sent because the run ended early (a simulated
+    /// radar knows them all; a recording's rest is not read, and only `terminated` says so).
+    #[serde(default)]
+    pub plots_unsent: u64,
     /// Samples discarded for a subscriber that took nothing for
     /// `qos::STALLED_RECEIVER_TIMEOUT` (a dead or hung consumer); 0 in a healthy run.
     pub stalled_discards: u64,
@@ -259,7 +263,7 @@ impl Outlet {
 
     /// True once SIGINT/SIGTERM arrived (checks without sleeping).
     pub fn terminated(&self) -> bool {
-        self.services.node.wait(Duration::ZERO).is_err()
+        boresight_wire::signals::termination_requested()
     }
 }
 
@@ -274,8 +278,10 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
         ..Default::default()
     };
     let t0 = cfg.scenario.start_utc_ns;
+    let total: u64 = batches.iter().map(|b| b.plots.len() as u64).sum();
     if !outlet.handshake(cfg.wait_subscribers, cfg.wait_timeout, t0, &mut stats)? {
         stats.terminated = true;
+        stats.plots_unsent = total;
         stats.wall_s = started.elapsed().as_secs_f64();
         return Ok(stats);
     }
@@ -291,7 +297,7 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
         let wait_start = Instant::now();
         while corrector.current.is_none() && wait_start.elapsed() < CORRECTION_TABLE_WAIT {
             corrector.poll(&mut stats);
-            if services.node.wait(Duration::from_millis(2)).is_err() {
+            if boresight_wire::signals::pause(&services.node, Duration::from_millis(2)) {
                 stats.terminated = true;
                 break;
             }
@@ -303,11 +309,12 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     for batch in &batches {
         if speed > 0.0 {
             // Pace: the batch leaves when the simulated time reaches its watermark.
-            let due = Duration::from_secs_f64(
+            let due = Duration::try_from_secs_f64(
                 ((batch.watermark_utc_ns - t0) as f64 * 1e-9 / speed).max(0.0),
-            );
+            )
+            .unwrap_or(Duration::MAX);
             let now = wall0.elapsed();
-            if due > now && services.node.wait(due - now).is_err() {
+            if due > now && boresight_wire::signals::pause(&services.node, due - now) {
                 stats.terminated = true;
                 break;
             }
@@ -334,6 +341,7 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     // The end of the stream, also after a termination request, so consumers finish cleanly.
     let end = batches.last().map_or(t0, |b| b.watermark_utc_ns);
     outlet.send(end, &[], true, &mut stats)?;
+    stats.plots_unsent = total.saturating_sub(stats.plots_published);
     stats.wall_s = started.elapsed().as_secs_f64();
     Ok(stats)
 }

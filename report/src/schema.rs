@@ -19,12 +19,27 @@ pub struct ScenarioSummary {
     pub aircraft: usize,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct PlotCounts {
     pub published: u64,
     /// Received by every consumer (the smaller of the calibrator's and the integrator's count).
     pub received: u64,
+    /// Every plot lost on the way (docs/architecture.md, "Faults"):
+    /// `lost_in_sources + lost_unsent + lost_in_transit`.
     pub lost: u64,
+    /// Published but not received by every consumer (`published - received`).
+    pub lost_in_transit: u64,
+    /// Never sent: the publisher ended before its source was exhausted.
+    pub lost_unsent: u64,
+    /// Held by a source and not given out (records that did not decode or map, plots
+    /// behind a watermark, implausible times).
+    pub lost_in_sources: u64,
+    /// Bytes of damaged recordings skipped by resynchronisation (their records unknown).
+    pub bytes_skipped: u64,
+    /// Records seen twice at a source, dropped (not lost).
+    pub duplicates_dropped: u64,
+    /// Radars whose publisher ended before its source was exhausted.
+    pub publishers_terminated: Vec<u16>,
     pub rejected: u64,
     pub calibrator_received: u64,
     pub integrator_received: u64,

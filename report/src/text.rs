@@ -17,6 +17,7 @@ pub fn render_text(r: &Report) -> String {
         "plots: {} published, {} received, {} lost, {} rejected",
         r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
     );
+    s += &losses(&r.plots);
     let _ = writeln!(
         s,
         "{:>5} {:>5} {:>9} {:>10} {:>8} {:>8} {:>7} {:>8} {:>12} {:>11}",
@@ -104,6 +105,7 @@ pub fn render_run_text(r: &RunReport) -> String {
         "plots: {} published, {} received, {} lost, {} rejected",
         r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
     );
+    s += &losses(&r.plots);
     let _ = writeln!(
         s,
         "{:>5} {:>8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>12}  source",
@@ -134,4 +136,22 @@ pub fn render_run_text(r: &RunReport) -> String {
         r.targets.updates, r.targets.tracks, r.targets.confirmed_tracks
     );
     s
+}
+
+/// The loss breakdown, one line, when anything was lost or skipped (else nothing).
+pub fn losses(p: &crate::schema::PlotCounts) -> String {
+    if p.lost == 0 && p.bytes_skipped == 0 && p.publishers_terminated.is_empty() {
+        return String::new();
+    }
+    let mut line = format!(
+        "LOST: {} in sources, {} never sent, {} in transit; {} bytes skipped",
+        p.lost_in_sources, p.lost_unsent, p.lost_in_transit, p.bytes_skipped
+    );
+    if !p.publishers_terminated.is_empty() {
+        line += &format!(
+            "; publishers ended early: radar {:?}",
+            p.publishers_terminated
+        );
+    }
+    line + "\n"
 }

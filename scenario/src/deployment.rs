@@ -249,12 +249,32 @@ impl Validator<'_> {
             origin.lon_deg,
             origin.alt_m,
         ));
+        let xy: Vec<_> = radars
+            .iter()
+            .map(|r| {
+                plane.project(&Geodetic::from_degrees(
+                    r.site.lat_deg,
+                    r.site.lon_deg,
+                    r.site.alt_m,
+                ))
+            })
+            .collect();
         for (i, r) in radars.iter().enumerate() {
-            let xy = plane.project(&Geodetic::from_degrees(
-                r.site.lat_deg,
-                r.site.lon_deg,
-                r.site.alt_m,
-            ));
+            for (j, o) in radars.iter().enumerate().take(i) {
+                let d = (xy[i].x_m - xy[j].x_m).hypot(xy[i].y_m - xy[j].y_m);
+                if d.is_nan() || d < crate::MIN_SITE_SEPARATION_M {
+                    return Err(self.err(
+                        format!("radar[{i}]"),
+                        format!(
+                            "radar {} is {d:.0} m from radar {}: two radars at one site (closer than {} m) give range intersection no baseline",
+                            r.site.id, o.site.id, crate::MIN_SITE_SEPARATION_M
+                        ),
+                    ));
+                }
+            }
+        }
+        for (i, r) in radars.iter().enumerate() {
+            let xy = xy[i];
             let d = xy.x_m.hypot(xy.y_m);
             if d.is_nan() || d > MAX_SITE_DISTANCE_M {
                 return Err(self.err(
@@ -298,6 +318,15 @@ impl Validator<'_> {
                 return Err(self.err(k("source"), format!("nothing after {s}")))
             }
             Some(_) => {}
+        }
+        if let Some(rest) = source.strip_prefix("udp://") {
+            let addr = rest.split('?').next().unwrap_or(rest);
+            if addr.rsplit(':').next().and_then(|p| p.parse::<u16>().ok()) == Some(0) {
+                return Err(self.err(
+                    k("source"),
+                    format!("port 0 in {source:?}: a radar feed arrives on a fixed port"),
+                ));
+            }
         }
         Ok(DeployedRadar {
             site: RadarSite {

@@ -108,6 +108,13 @@ pub struct RadarSpec {
 }
 
 /// Most false plots one radar may make over a run (the expected count).
+/// Slowest pacing a scenario may ask for (`speed`), × real time; 0 is "as fast as the
+/// pipeline takes the plots". Slower would turn a minute into days (and overflow timers).
+pub const MIN_SPEED: f64 = 1e-3;
+/// Two radars closer than this share a site: their range circles are concentric, range
+/// intersection (M1) has no baseline, and an estimate from them would be meaningless.
+pub const MIN_SITE_SEPARATION_M: f64 = 100.0;
+
 pub const MAX_FALSE_PLOTS_PER_RADAR: f64 = 20_000_000.0;
 /// Nearest range of a false plot, metres (inside it a radar blanks its receiver).
 pub const FALSE_PLOT_MIN_RANGE_M: f64 = 1_000.0;
@@ -410,6 +417,15 @@ impl Validator<'_> {
     fn scenario(&self, raw: RawScenario) -> Result<Scenario, ScenarioError> {
         self.within("duration_s", raw.duration_s, 1e-3, 7.0 * 86_400.0)?;
         self.within("speed", raw.speed, 0.0, 1e6)?;
+        if raw.speed != 0.0 && raw.speed < MIN_SPEED {
+            return Err(self.err(
+                "speed",
+                format!(
+                    "must be 0 (as fast as the pipeline takes the plots) or within [{MIN_SPEED}, 1e6], got {}",
+                    raw.speed
+                ),
+            ));
+        }
         let start_utc_ns = match &raw.start_utc {
             None => DEFAULT_START_UTC_NS,
             Some(dt) => datetime_to_utc_ns(dt).map_err(|reason| self.err("start_utc", reason))?,
@@ -467,6 +483,20 @@ impl Validator<'_> {
             .iter()
             .map(|r| plane.project(&r.geodetic()))
             .collect();
+        for (i, r) in radars.iter().enumerate() {
+            for (j, o) in radars.iter().enumerate().take(i) {
+                let d = (xy[i].x_m - xy[j].x_m).hypot(xy[i].y_m - xy[j].y_m);
+                if d.is_nan() || d < MIN_SITE_SEPARATION_M {
+                    return Err(self.err(
+                        format!("radar[{i}]"),
+                        format!(
+                            "radar {} is {d:.0} m from radar {}: two radars at one site (closer than {MIN_SITE_SEPARATION_M} m) give range intersection no baseline",
+                            r.site.id, o.site.id
+                        ),
+                    ));
+                }
+            }
+        }
         for (i, r) in radars.iter().enumerate() {
             let overlaps = radars.iter().enumerate().any(|(j, o)| {
                 j != i && {

@@ -16,7 +16,6 @@ use crate::services::{
 };
 use crate::time::monotonic_ns;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use std::time::Duration;
 
 /// Batches one live drain delivers at most before the intake flushes and looks for signals.
@@ -268,7 +267,8 @@ impl PlotIntake {
                 timeout,
             );
             match result {
-                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
+                // A stop and continue interrupts the wait too: only SIGINT/SIGTERM end it.
+                Ok(r) if crate::signals::classify(&r) == crate::signals::Wake::Terminate => {
                     return Ok(IntakeEnd::Terminated)
                 }
                 Ok(_) => {}

@@ -36,6 +36,7 @@ pub mod percentiles;
 pub mod plot;
 pub mod radar;
 pub mod services;
+pub mod signals;
 pub mod target;
 pub mod time;
 

@@ -458,7 +458,7 @@ pub fn await_consumers<E>(
                 waited: start.elapsed(),
             });
         }
-        if node.wait(std::time::Duration::from_millis(2)).is_err() {
+        if crate::signals::pause(node, std::time::Duration::from_millis(2)) {
             return Ok(Handshake::Terminated);
         }
     }

@@ -87,6 +87,14 @@ pub enum CaptureError {
     /// A frame cut or malformed inside a header (non-fatal).
     #[error("malformed packet: {0}")]
     MalformedPacket(&'static str),
+    /// Octets of a raw recording that hold no plausible block, skipped to the next one
+    /// (non-fatal; `to_end`: there was none up to the end of the file).
+    #[error("{skipped} octets from offset {offset} skipped: no plausible ASTERIX block{}", if *to_end { " up to the end of the file" } else { "" })]
+    Resynchronised {
+        offset: u64,
+        skipped: u64,
+        to_end: bool,
+    },
     /// A pcapng packet that refers to an interface not described before it (non-fatal).
     #[error("pcapng packet for undeclared interface {0}")]
     UnknownInterface(u32),

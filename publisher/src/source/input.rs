@@ -21,6 +21,8 @@ pub enum InputPoll {
     Skipped {
         reason: &'static str,
         detail: String,
+        /// Octets of the recording skipped with it (resynchronisation), else 0.
+        bytes: u64,
     },
     /// Nothing arrived within the timeout (live input only).
     Timeout,
@@ -41,6 +43,7 @@ pub fn capture_error_kind(e: &CaptureError) -> &'static str {
         CaptureError::Ipv4Fragment { .. } => "capture.ipv4_fragment",
         CaptureError::MalformedPacket(_) => "capture.malformed_packet",
         CaptureError::UnknownInterface(_) => "capture.unknown_interface",
+        CaptureError::Resynchronised { .. } => "capture.resync",
     }
 }
 
@@ -48,7 +51,41 @@ fn skipped(e: &CaptureError) -> InputPoll {
     InputPoll::Skipped {
         reason: capture_error_kind(e),
         detail: e.to_string(),
+        bytes: match e {
+            CaptureError::Resynchronised { skipped, .. } => *skipped,
+            _ => 0,
+        },
     }
+}
+
+/// A recording must be a regular, non-empty file: a directory cannot be read, a FIFO or
+/// device would block until a writer comes (and never ends: a recording must), and an
+/// empty file holds nothing. Looked at before opening, so a FIFO never blocks the open.
+pub fn check_recording(path: &std::path::Path) -> Result<(), String> {
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    let kind = meta.file_type();
+    if kind.is_dir() {
+        return Err("is a directory, not a recording".into());
+    }
+    if !kind.is_file() {
+        use std::os::unix::fs::FileTypeExt;
+        let what = if kind.is_fifo() {
+            "a FIFO (named pipe)"
+        } else if kind.is_socket() {
+            "a socket"
+        } else if kind.is_char_device() || kind.is_block_device() {
+            "a device"
+        } else {
+            "not a regular file"
+        };
+        return Err(format!(
+            "is {what}: a recording must be a regular file (a live feed is udp://GROUP:PORT)"
+        ));
+    }
+    if meta.len() == 0 {
+        return Err("the file is empty".into());
+    }
+    Ok(())
 }
 
 /// An opened input.
@@ -71,6 +108,10 @@ impl DatagramInput {
     /// Opens the file, capture or socket.
     pub fn open(spec: &SourceSpec) -> Result<Self, SourceError> {
         let open = |p: &std::path::Path| {
+            check_recording(p).map_err(|cause| SourceError::Open {
+                spec: spec.to_string(),
+                cause,
+            })?;
             File::open(p)
                 .map(BufReader::new)
                 .map_err(|e| SourceError::Open {

@@ -32,7 +32,7 @@ mod spec;
 mod stream;
 mod udp;
 
-pub use input::{capture_error_kind, now_utc_ns, DatagramInput, InputPoll};
+pub use input::{capture_error_kind, check_recording, now_utc_ns, DatagramInput, InputPoll};
 pub use spec::{SourceSpec, UdpSpec};
 pub use stream::AsterixSource;
 pub(crate) use udp::sender as udp_sender;
@@ -141,6 +141,13 @@ pub struct SourceStats {
     pub other_categories: BTreeMap<String, u64>,
     /// The source is exhausted.
     pub end_of_stream: bool,
+    /// Bytes of a damaged recording skipped to find the next plausible block
+    /// (resynchronisation, `capture.resync`).
+    #[serde(default)]
+    pub bytes_skipped: u64,
+    /// Records of this radar seen twice (same time, position and track number), dropped.
+    #[serde(default)]
+    pub duplicates: u64,
 }
 
 impl SourceStats {
@@ -156,6 +163,24 @@ impl SourceStats {
     /// Everything skipped, over all reasons.
     pub fn rejected_total(&self) -> u64 {
         self.rejected.values().sum()
+    }
+
+    /// Plots this source held and did not give out: records of this radar that could not
+    /// become a plot (except those that are no plot by nature: `cat048.no_detection`),
+    /// blocks that did not decode (at least one record each), plots older than a
+    /// watermark already given (`time_backwards`) and implausible times. Duplicates and
+    /// other radars' records are not lost; bytes skipped by resynchronisation are counted
+    /// apart ([`SourceStats::bytes_skipped`]), their records being unknown.
+    pub fn plots_lost(&self) -> u64 {
+        let lost_reason = |r: &str| {
+            (r.starts_with("cat048.") && r != "cat048.no_detection") || r.starts_with("decode.")
+        };
+        self.rejected
+            .iter()
+            .filter(|(r, _)| lost_reason(r))
+            .map(|(_, n)| n)
+            .sum::<u64>()
+            + self.time_backwards
     }
 }
 
@@ -239,7 +264,11 @@ impl RadarSource {
                         return Ok(SourcePoll::Batch(b));
                     }
                 }
-                InputPoll::Skipped { reason, detail } => self.source.skip(reason, &detail),
+                InputPoll::Skipped {
+                    reason,
+                    detail,
+                    bytes,
+                } => self.source.skip(reason, &detail, bytes),
                 InputPoll::Timeout => return Ok(SourcePoll::Idle),
                 InputPoll::End => return Ok(SourcePoll::End(self.source.finish())),
             }

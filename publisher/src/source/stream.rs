@@ -9,6 +9,28 @@ use boresight_wire::Plot;
 /// How many examples of each reason [`SourceStats::examples`] keeps.
 const EXAMPLES_PER_REASON: usize = 1;
 
+/// How far ahead of the radar's newest time a time may be before it must be confirmed
+/// (the consumers' guard, `boresight_wire::check::MAX_FORWARD_JUMP_NS`).
+pub const MAX_TIME_JUMP_NS: i64 = boresight_wire::check::MAX_FORWARD_JUMP_NS;
+/// Consecutive plots, agreeing with each other, that confirm a jump of the radar's clock
+/// (a recording with a pause, a clock that was stepped): held meanwhile, not dropped.
+pub const TIME_JUMP_CONFIRMATIONS: usize = 3;
+/// Released plots remembered for the duplicate check (a feed sent twice arrives within a
+/// few datagrams of the original).
+const RECENT_KEYS: usize = 8192;
+
+/// What makes two records of one radar the same plot: time, position and track number.
+type PlotKey = (i64, u64, u64, u16);
+
+fn plot_key(p: &Plot) -> PlotKey {
+    (
+        p.measured_utc_ns,
+        p.slant_range_m.to_bits(),
+        p.azimuth_rad.to_bits(),
+        p.track_number,
+    )
+}
+
 /// Turns the datagrams of a feed, in arrival order, into the [`Batch`]es of one radar
 /// (selected by its SAC/SIC): its CAT048 target reports as plots in measurement-time order,
 /// behind watermarks that follow its CAT034 north markers and sector crossings and its plot
@@ -50,6 +72,13 @@ pub struct AsterixSource {
     next_sequence: u64,
     ended: bool,
     stats: SourceStats,
+    /// Plots far ahead of the newest time, held until [`TIME_JUMP_CONFIRMATIONS`] agree
+    /// (with the clock that placed the last of them).
+    jump_held: Vec<Plot>,
+    jump_clock: Option<TimeOfDayResolver>,
+    /// Keys of the plots held and recently released (duplicate check), in arrival order.
+    recent: std::collections::HashSet<PlotKey>,
+    recent_order: std::collections::VecDeque<PlotKey>,
 }
 
 impl AsterixSource {
@@ -69,6 +98,10 @@ impl AsterixSource {
             watermark_ns: None,
             next_sequence: 1,
             ended: false,
+            jump_held: Vec::new(),
+            jump_clock: None,
+            recent: Default::default(),
+            recent_order: Default::default(),
         }
     }
 
@@ -80,9 +113,11 @@ impl AsterixSource {
         &self.stats
     }
 
-    /// Counts something the input skipped (a packet that is not UDP, a damaged file).
-    pub fn skip(&mut self, reason: &'static str, detail: &str) {
+    /// Counts something the input skipped (a packet that is not UDP, a damaged file), with
+    /// the octets of the recording it skipped (resynchronisation), if any.
+    pub fn skip(&mut self, reason: &'static str, detail: &str, bytes: u64) {
         self.stats.reject(reason, detail, EXAMPLES_PER_REASON);
+        self.stats.bytes_skipped += bytes;
     }
 
     fn clock(&mut self, capture_utc_ns: Option<i64>) -> &mut TimeOfDayResolver {
@@ -174,8 +209,11 @@ impl AsterixSource {
         }
         self.stats.cat048_records += 1;
         let radar_id = self.cfg.radar_id;
+        // The time is placed on a trial clock: an implausible time must not move the
+        // radar's clock (which would drop the rest of its stream as `time_backwards`).
+        let mut trial = *self.clock(capture_utc_ns);
         // The sequence number is given when the plot is released, in time order.
-        let plot = match plot_from_cat048(rec, radar_id, self.clock(capture_utc_ns), 0) {
+        let plot = match plot_from_cat048(rec, radar_id, &mut trial, 0) {
             Ok(p) => p,
             Err(e) => {
                 let reason = format!("cat048.{}", e.kind());
@@ -184,16 +222,88 @@ impl AsterixSource {
                 return;
             }
         };
+        if self.recent.contains(&plot_key(&plot))
+            || self
+                .jump_held
+                .iter()
+                .any(|h| plot_key(h) == plot_key(&plot))
+        {
+            self.stats.duplicates += 1;
+            return;
+        }
+        let far_ahead = self
+            .latest_ns
+            .is_some_and(|l| plot.measured_utc_ns > l.saturating_add(MAX_TIME_JUMP_NS));
+        if far_ahead {
+            self.hold_jump(plot, trial);
+            return;
+        }
+        // A plausible time: plots held as a jump were the implausible ones.
+        self.reject_held_jump();
         if self.watermark_ns.is_some_and(|w| plot.measured_utc_ns < w) {
             self.stats.time_backwards += 1;
             return;
         }
+        self.clock = Some(trial);
+        self.accept(plot);
+    }
+
+    fn accept(&mut self, plot: Plot) {
         self.latest_ns = Some(
             self.latest_ns
                 .map_or(plot.measured_utc_ns, |l| l.max(plot.measured_utc_ns)),
         );
+        self.remember(plot_key(&plot));
         self.arrivals += 1;
         self.pending.push((self.arrivals, plot));
+    }
+
+    fn remember(&mut self, key: PlotKey) {
+        if self.recent.insert(key) {
+            self.recent_order.push_back(key);
+            if self.recent_order.len() > RECENT_KEYS {
+                if let Some(old) = self.recent_order.pop_front() {
+                    self.recent.remove(&old);
+                }
+            }
+        }
+    }
+
+    /// A plot more than [`MAX_TIME_JUMP_NS`] ahead of the radar's newest time: one such
+    /// time is a garbage time of day and rejects that plot alone; [`TIME_JUMP_CONFIRMATIONS`]
+    /// consecutive ones that agree are the radar's new time (all of them kept).
+    fn hold_jump(&mut self, plot: Plot, clock: TimeOfDayResolver) {
+        let agrees = self.jump_held.last().is_none_or(|h| {
+            plot.measured_utc_ns >= h.measured_utc_ns
+                && plot.measured_utc_ns - h.measured_utc_ns <= MAX_TIME_JUMP_NS
+        });
+        if !agrees {
+            self.reject_held_jump();
+        }
+        self.jump_held.push(plot);
+        self.jump_clock = Some(clock);
+        if self.jump_held.len() >= TIME_JUMP_CONFIRMATIONS {
+            self.clock = self.jump_clock.take();
+            for p in std::mem::take(&mut self.jump_held) {
+                self.accept(p);
+            }
+        }
+    }
+
+    fn reject_held_jump(&mut self) {
+        self.jump_clock = None;
+        for p in std::mem::take(&mut self.jump_held) {
+            self.stats.reject(
+                "cat048.time_jump",
+                &format!(
+                    "time {} ns is more than {} s ahead of the radar's newest time {} ns, and no later plot confirms it",
+                    p.measured_utc_ns,
+                    MAX_TIME_JUMP_NS / 1_000_000_000,
+                    self.latest_ns.unwrap_or(0)
+                ),
+                EXAMPLES_PER_REASON,
+            );
+        }
     }
 
     /// A north marker or sector crossing moves the newest time on; returns whether the
@@ -221,8 +331,26 @@ impl AsterixSource {
             );
             return false;
         };
-        let t = match self.clock(capture_utc_ns).resolve(tod) {
-            Ok(t) => t,
+        let mut trial = *self.clock(capture_utc_ns);
+        let t = match trial.resolve(tod) {
+            Ok(t)
+                if self
+                    .latest_ns
+                    .is_some_and(|l| t > l.saturating_add(MAX_TIME_JUMP_NS)) =>
+            {
+                // A service message's time far ahead: not believed (it would move the
+                // radar's horizon); plots confirm a real jump.
+                self.stats.reject(
+                    "cat034.time_jump",
+                    &format!("time {t} ns far ahead of the radar's newest time"),
+                    EXAMPLES_PER_REASON,
+                );
+                return false;
+            }
+            Ok(t) => {
+                self.clock = Some(trial);
+                t
+            }
             Err(e) => {
                 self.stats.reject(
                     "cat034.invalid_time_of_day",
@@ -291,6 +419,8 @@ impl AsterixSource {
         }
         self.ended = true;
         self.stats.end_of_stream = true;
+        // Too few to confirm a jump: implausible times.
+        self.reject_held_jump();
         let latest = self.latest_ns?;
         let watermark = self.watermark_ns.map_or(latest, |w| w.max(latest));
         if self.pending.is_empty() && self.watermark_ns == Some(watermark) {

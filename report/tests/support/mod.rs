@@ -180,6 +180,7 @@ pub fn report(run: &Run) -> Report {
             rejected: 0,
             calibrator_received: n,
             integrator_received: n,
+            ..Default::default()
         },
         radars,
         fusion: FusionBlock {

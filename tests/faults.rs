@@ -1,0 +1,524 @@
+//! Faults against the real binary (issue 15; docs/architecture.md, "Faults"): paused
+//! processes, a publisher stopped mid-run, damaged recordings, sources that are no
+//! recordings, and numbers no run can use. Each test runs under its own prefix, reaps what
+//! it started and checks that nothing is left in shared memory. Assertions are on counts
+//! and exit codes, never on timings.
+
+mod common;
+use boresight_asterix::Block;
+use common::*;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+extern "C" {
+    fn kill(pid: i32, sig: i32) -> i32;
+}
+const SIGTERM: i32 = 15;
+const SIGCONT: i32 = 18;
+const SIGSTOP: i32 = 19;
+
+/// A paced demo (live integrator, ~6 s wall) whose process `target` ("publisher 1",
+/// "calibrator", "integrator", or "launcher") gets `signals` (signal, then pause after it)
+/// a second after the last publisher started. Returns the launcher's output.
+fn demo_with_signals(test: &str, target: &str, signals: &[(i32, Duration)]) -> (Output, String) {
+    let dir = scratch(test);
+    let pfx = prefix(test);
+    let scenario = write(&dir, "s.toml", &short_scenario(120.0, 10, 20.0));
+    let mut child = Command::new(bin())
+        .args(["demo", "--scenario", scenario.to_str().unwrap()])
+        .args(["--json", "--quiet", "--prefix", &pfx])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start boresight");
+    let launcher_pid = child.id() as i32;
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line.clone());
+            all += &line;
+            all.push('\n');
+        }
+        all
+    });
+    let collecting = Collecting::new(child);
+    // "launcher: started publisher 3 (pid N)": every process runs.
+    let mut pids = std::collections::BTreeMap::new();
+    while let Ok(line) = rx.recv_timeout(Duration::from_secs(60)) {
+        if let Some(rest) = line.strip_prefix("launcher: started ") {
+            if let Some((name, pid)) = rest.split_once(" (pid ") {
+                let pid: i32 = pid.trim_end_matches(')').parse().expect("pid");
+                pids.insert(name.to_string(), pid);
+            }
+        }
+        if pids.len() == 5 {
+            break;
+        }
+    }
+    assert_eq!(pids.len(), 5, "the launcher started {pids:?}");
+    let pid = if target == "launcher" {
+        launcher_pid
+    } else {
+        pids[target]
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    for &(sig, after) in signals {
+        // SAFETY: kill(2) on a process this test started (or its launcher's child).
+        unsafe { kill(pid, sig) };
+        std::thread::sleep(after);
+    }
+    let out = collecting.finish(Duration::from_secs(120));
+    let stderr = reader.join().unwrap_or_default();
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    (out, stderr)
+}
+
+/// SIGSTOP, a pause, SIGCONT: the process resumes and nothing is lost.
+fn paused_and_resumed(test: &str, target: &str) {
+    let (out, stderr) = demo_with_signals(
+        test,
+        target,
+        &[
+            (SIGSTOP, Duration::from_millis(800)),
+            (SIGCONT, Duration::ZERO),
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{target}: {stderr}");
+    let r = json(&out.stdout);
+    let p = &r["plots"];
+    assert!(p["published"].as_u64().unwrap() > 300, "{p}");
+    assert_eq!(p["lost"].as_u64(), Some(0), "{p}");
+    assert_eq!(p["received"], p["published"], "{p}");
+    for publisher in r["processes"]["publishers"].as_array().unwrap() {
+        assert_eq!(publisher["terminated"], false, "{publisher}");
+        assert_eq!(publisher["plots_unsent"].as_u64(), Some(0), "{publisher}");
+    }
+    for role in ["calibrator", "integrator"] {
+        assert_eq!(
+            r["processes"][role]["ended"], "all_streams_ended",
+            "{role} after {target} was paused"
+        );
+    }
+}
+
+#[test]
+fn a_paused_publisher_resumes() {
+    paused_and_resumed("stop_pub", "publisher 1");
+}
+
+#[test]
+fn a_paused_calibrator_resumes() {
+    paused_and_resumed("stop_cal", "calibrator");
+}
+
+#[test]
+fn a_paused_integrator_resumes() {
+    paused_and_resumed("stop_int", "integrator");
+}
+
+#[test]
+fn a_paused_launcher_resumes() {
+    paused_and_resumed("stop_lau", "launcher");
+}
+
+#[test]
+fn a_publisher_terminated_mid_run_is_data_lost() {
+    let (out, stderr) = demo_with_signals("term_pub", "publisher 1", &[(SIGTERM, Duration::ZERO)]);
+    assert_eq!(out.status.code(), Some(3), "exit 3 = data lost: {stderr}");
+    let r = json(&out.stdout);
+    let p = &r["plots"];
+    assert_eq!(p["publishers_terminated"], serde_json::json!([1]), "{p}");
+    let unsent = p["lost_unsent"].as_u64().unwrap();
+    assert!(unsent > 0, "{p}");
+    assert_eq!(
+        p["lost"].as_u64().unwrap(),
+        unsent + p["lost_in_transit"].as_u64().unwrap() + p["lost_in_sources"].as_u64().unwrap()
+    );
+    let radar1 = &r["processes"]["publishers"][0];
+    assert_eq!(radar1["terminated"], true, "{radar1}");
+    assert_eq!(radar1["plots_unsent"].as_u64(), Some(unsent));
+}
+
+// ---------------------------------------------------------------- damaged recordings
+
+/// `YYYY-MM-DDTHH:MM:SSZ` of now, so a recording's times of day resolve unambiguously near
+/// the system clock (a file carries no date).
+fn now_rfc3339() -> String {
+    let s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock")
+        .as_secs() as i64;
+    let (days, sod) = (s.div_euclid(86_400), s.rem_euclid(86_400));
+    // Civil from days (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        sod / 3600,
+        sod / 60 % 60,
+        sod % 60
+    )
+}
+
+/// A scenario starting now; its radars' plots as CAT048 blocks of up to 8 records each
+/// (SAC 0, SIC = radar id), per radar, and the number of records.
+fn recordings(seconds: f64) -> (boresight_scenario::Scenario, Vec<(Vec<Vec<u8>>, u64)>) {
+    let text = short_scenario(seconds, 10, 0.0).replace(
+        "start_utc = 2026-06-01T11:58:00Z",
+        &format!("start_utc = {}", now_rfc3339()),
+    );
+    let scenario =
+        boresight_scenario::Scenario::from_toml_str(&text, "faults scenario").expect("scenario");
+    let per_radar = scenario
+        .radar_ids()
+        .into_iter()
+        .map(|id| {
+            let batches =
+                boresight_publisher::run::simulated_batches(&scenario, id).expect("plots");
+            let plots: Vec<_> = batches.iter().flat_map(|b| b.plots.clone()).collect();
+            let mut blocks = Vec::new();
+            let mut n = 0;
+            for chunk in plots.chunks(8) {
+                let recs: Vec<_> = chunk
+                    .iter()
+                    .filter_map(|p| {
+                        boresight_asterix::mapping::cat048_from_plot(p, 0, id as u8).ok()
+                    })
+                    .collect();
+                n += recs.len() as u64;
+                blocks.push(Block::Cat048(recs).encode().expect("encodes"));
+            }
+            (blocks, n)
+        })
+        .collect();
+    (scenario, per_radar)
+}
+
+/// A deployment of the scenario's radars, each reading `sources[i]`.
+fn deployment(scenario: &boresight_scenario::Scenario, sources: &[String]) -> String {
+    let mut text = format!(
+        "[origin]\nlat_deg = {}\nlon_deg = {}\nalt_m = {}\n",
+        scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
+    );
+    for (site, source) in scenario.sites().iter().zip(sources) {
+        text += &format!(
+            "\n[[radar]]\nid = {id}\nname = \"R{id}\"\nsac = 0\nsic = {id}\nlat_deg = {}\nlon_deg = {}\nalt_m = {}\n\
+             sigma_range_m = {}\nsigma_azimuth_deg = {}\nsource = \"{source}\"\n",
+            site.lat_deg,
+            site.lon_deg,
+            site.alt_m,
+            site.sigma_range_m,
+            site.sigma_azimuth_rad.to_degrees(),
+            id = site.id,
+        );
+    }
+    text
+}
+
+fn run_deployment(test: &str, dir: &Path, text: &str) -> Output {
+    let deploy = write(dir, "deploy.toml", text);
+    let pfx = prefix(test);
+    let out = run(
+        &[
+            "run",
+            "--config",
+            deploy.to_str().unwrap(),
+            "--json",
+            "--quiet",
+            "--prefix",
+            &pfx,
+        ],
+        Duration::from_secs(120),
+    );
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    out
+}
+
+/// A time of day 6 h off in the record's I048/140 (3 octets of 1/128 s after the FSPEC and
+/// I048/010): the record is found by decoding, changed, and encoded again.
+fn shift_time_of_day(block: &[u8], record: usize, by_s: f64) -> Vec<u8> {
+    let Ok(Block::Cat048(mut recs)) = boresight_asterix::decode_block(block) else {
+        panic!("a CAT048 block");
+    };
+    let tod = recs[record].time_of_day.expect("I048/140");
+    let shifted = (tod.seconds() + by_s).rem_euclid(86_400.0);
+    recs[record].time_of_day = boresight_asterix::TimeOfDay::from_seconds(shifted);
+    Block::Cat048(recs).encode().expect("encodes")
+}
+
+#[test]
+fn damaged_recordings_resynchronise_and_count_what_they_lost() {
+    let dir = scratch("damaged");
+    let (scenario, radars) = recordings(90.0);
+    let mut sources = Vec::new();
+    let mut damaged_records = 0u64;
+    for (i, (blocks, _)) in radars.iter().enumerate() {
+        let mut file = Vec::new();
+        let mid = blocks.len() / 2;
+        for (k, b) in blocks.iter().enumerate() {
+            match (i, k) {
+                // Radar 1: a block with a damaged LEN, and 2 KB of garbage further on.
+                (0, k) if k == mid => {
+                    let mut bad = b.clone();
+                    bad[1..3].copy_from_slice(&0x0fffu16.to_be_bytes());
+                    damaged_records =
+                        boresight_asterix::decode_block(b).map_or(0, |x| x.len()) as u64;
+                    file.extend(bad);
+                }
+                (0, k) if k == mid + 5 => {
+                    file.extend(b);
+                    file.extend((0..2048u32).map(|j| (j.wrapping_mul(2_654_435_761) >> 11) as u8));
+                }
+                // Radar 2: one record 6 h off.
+                (1, k) if k == mid => file.extend(shift_time_of_day(b, 0, 6.0 * 3600.0)),
+                // Radar 3: every block sent twice.
+                (2, _) => {
+                    file.extend(b);
+                    file.extend(b);
+                }
+                _ => file.extend(b),
+            }
+        }
+        let path = dir.join(format!("r{}.ast", i + 1));
+        std::fs::write(&path, &file).expect("recording");
+        sources.push(format!("file:{}", path.display()));
+    }
+    let out = run_deployment("damaged", &dir, &deployment(&scenario, &sources));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "data lost: exit 3; {stderr}");
+    let r = json(&out.stdout);
+    let feeds = r["processes"]["publishers"].as_array().unwrap();
+    let published = |i: usize| feeds[i]["plots_published"].as_u64().unwrap();
+    let source = |i: usize| &feeds[i]["source"];
+    let written: Vec<u64> = radars.iter().map(|(_, n)| *n).collect();
+    // Radar 1: the damaged block's records are lost, and nothing after it.
+    assert!(damaged_records > 0);
+    assert!(
+        published(0) >= written[0] - damaged_records && published(0) < written[0],
+        "radar 1: {} of {} published, {damaged_records} in the damaged block; {}",
+        published(0),
+        written[0],
+        source(0)
+    );
+    let skipped = source(0)["bytes_skipped"].as_u64().unwrap();
+    assert!(skipped >= 2048, "{}", source(0));
+    assert_eq!(
+        source(0)["rejected"]["capture.resync"].as_u64(),
+        Some(2),
+        "{}",
+        source(0)
+    );
+    // Radar 2: that one plot rejected, the rest of its stream kept.
+    assert_eq!(published(1), written[1] - 1, "{}", source(1));
+    assert_eq!(source(1)["rejected"]["cat048.time_jump"].as_u64(), Some(1));
+    assert_eq!(source(1)["time_backwards"].as_u64(), Some(0));
+    // Radar 3: every duplicate counted and dropped.
+    assert_eq!(published(2), written[2], "{}", source(2));
+    assert_eq!(source(2)["duplicates"].as_u64(), Some(written[2]));
+    // The headline adds it up; the consumers rejected nothing.
+    let p = &r["plots"];
+    assert_eq!(p["lost_in_transit"].as_u64(), Some(0), "{p}");
+    assert_eq!(p["rejected"].as_u64(), Some(0), "{p}");
+    assert_eq!(p["bytes_skipped"].as_u64(), Some(skipped));
+    assert_eq!(p["duplicates_dropped"].as_u64(), Some(written[2]));
+    assert_eq!(
+        p["lost_in_sources"].as_u64(),
+        Some(1),
+        "radar 2's plot: {p}"
+    );
+    assert!(p["lost"].as_u64().unwrap() >= 1);
+}
+
+/// `run` with one radar reading `source`: must fail with `code` and say `expected`.
+fn refused_source(test: &str, dir: &Path, source: &str, code: i32, expected: &str) {
+    let (scenario, _) = recordings(10.0);
+    let sources = vec![source.to_string()];
+    let out = run_deployment(test, dir, &deployment(&scenario, &sources));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "{source}: {stderr}");
+    assert!(
+        stderr.contains(expected),
+        "{source}: no {expected:?} in {stderr}"
+    );
+}
+
+#[test]
+fn sources_that_are_no_recording_are_refused_with_a_clear_error() {
+    let dir = scratch("badsrc");
+    let empty = dir.join("empty.ast");
+    std::fs::write(&empty, b"").unwrap();
+    let fifo = dir.join("fifo.ast");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo(3) on a path of this test's own directory.
+    assert_eq!(unsafe { mkfifo(c.as_ptr(), 0o600) }, 0, "mkfifo");
+    // Refused before any process starts: exit 2, one line naming the radar and the reason.
+    for (path, reason) in [
+        (empty.clone(), "the file is empty"),
+        (dir.to_path_buf(), "is a directory"),
+        (fifo.clone(), "FIFO"),
+        (dir.join("missing.ast"), "No such file"),
+    ] {
+        refused_source(
+            "badsrc",
+            &dir,
+            &format!("file:{}", path.display()),
+            2,
+            reason,
+        );
+    }
+    // Read, and found to hold no plot: the publisher fails, the run with it.
+    let random = dir.join("random.ast");
+    std::fs::write(
+        &random,
+        (0..20_000u32)
+            .map(|j| (j.wrapping_mul(2_654_435_761) >> 9) as u8)
+            .collect::<Vec<u8>>(),
+    )
+    .unwrap();
+    refused_source(
+        "badsrc",
+        &dir,
+        &format!("file:{}", random.display()),
+        1,
+        "holds no plot of radar 1",
+    );
+    // A pcap of an unsupported link type (LINKTYPE_IEEE802_11 = 105) with one packet.
+    let mut pcap = vec![0xD4, 0xC3, 0xB2, 0xA1, 2, 0, 4, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+    pcap.extend(65535u32.to_le_bytes());
+    pcap.extend(105u32.to_le_bytes());
+    for _ in 0..3 {
+        pcap.extend([0u8; 8]);
+        pcap.extend(40u32.to_le_bytes());
+        pcap.extend(40u32.to_le_bytes());
+        pcap.extend([0u8; 40]);
+    }
+    let wlan = dir.join("wlan.pcap");
+    std::fs::write(&wlan, &pcap).unwrap();
+    refused_source(
+        "badsrc",
+        &dir,
+        &format!("pcap:{}", wlan.display()),
+        1,
+        "capture.unsupported_link_type",
+    );
+    // A recording of another radar only.
+    let (_, radars) = recordings(10.0);
+    let other = dir.join("other.ast");
+    std::fs::write(&other, radars[1].0.concat()).unwrap();
+    refused_source(
+        "badsrc",
+        &dir,
+        &format!("file:{}", other.display()),
+        1,
+        "records of other radars: CAT048 0/2",
+    );
+}
+
+extern "C" {
+    fn mkfifo(path: *const std::ffi::c_char, mode: u32) -> i32;
+}
+
+// ---------------------------------------------------------------- numbers from a user
+
+/// The binary with `args` fails at once with exit 2 and one error line that says `expected`.
+fn refused(args: &[&str], expected: &str) {
+    let out = run(args, Duration::from_secs(30));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{args:?}: one line, got {stderr}");
+    assert!(lines[0].contains(expected), "{args:?}: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn numbers_no_run_can_use_are_one_clear_error() {
+    let dir = scratch("numbers");
+    refused(&["demo", "--timeout-s", "inf"], "--timeout-s must be");
+    refused(&["demo", "--timeout-s", "NaN"], "--timeout-s must be");
+    refused(&["demo", "--timeout-s=-5"], "--timeout-s must be");
+    let (scenario, _) = recordings(10.0);
+    let deploy = write(
+        &dir,
+        "udp.toml",
+        &deployment(&scenario, &["udp://127.0.0.1:47001".to_string()]),
+    );
+    let d = deploy.to_str().unwrap();
+    refused(
+        &["run", "--config", d, "--duration", "1e30"],
+        "--duration must be",
+    );
+    refused(
+        &["run", "--config", d, "--timeout-s", "1e300"],
+        "--timeout-s must be",
+    );
+    let slow = write(
+        &dir,
+        "slow.toml",
+        &short_scenario(60.0, 5, 0.0).replace("speed = 0.0 ", "speed = 1e-300 "),
+    );
+    refused(&["demo", "--scenario", slow.to_str().unwrap()], "speed");
+    // Two radars at one site.
+    let mut sites = scenario.sites();
+    sites[1].lat_deg = sites[0].lat_deg;
+    sites[1].lon_deg = sites[0].lon_deg;
+    let mut same = boresight_scenario::Scenario::clone(&scenario);
+    for (r, s) in same.radars.iter_mut().zip(&sites) {
+        r.site = s.clone();
+    }
+    let same_site = write(
+        &dir,
+        "same.toml",
+        &deployment(
+            &same,
+            &[
+                "udp://127.0.0.1:47001".to_string(),
+                "udp://127.0.0.1:47002".to_string(),
+            ],
+        ),
+    );
+    refused(
+        &["run", "--config", same_site.to_str().unwrap()],
+        "two radars at one site",
+    );
+    let port0 = write(
+        &dir,
+        "port0.toml",
+        &deployment(&scenario, &["udp://127.0.0.1:0".to_string()]),
+    );
+    refused(&["run", "--config", port0.to_str().unwrap()], "port 0");
+    // The simulator's scenario file: two radars at one site.
+    let text = short_scenario(60.0, 5, 0.0);
+    let twin = write(&dir, "twin.toml", &same_site_scenario(&text));
+    refused(
+        &["demo", "--scenario", twin.to_str().unwrap()],
+        "two radars at one site",
+    );
+}
+
+/// The scenario text with radar 2 moved onto radar 1's position.
+fn same_site_scenario(text: &str) -> String {
+    // The default's radars give `position_m = [east, north, up]`, one per [[radar]].
+    let positions: Vec<&str> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with("position_m"))
+        .collect();
+    assert!(positions.len() >= 2, "positions in the default scenario");
+    text.replacen(positions[1], positions[0], 1)
+}
