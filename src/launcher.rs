@@ -275,6 +275,14 @@ pub fn launch(
     let started = Instant::now();
     let prefix = prefix.unwrap_or_else(|| unique_prefix("bsd"));
     boresight_wire::services::config_with_prefix(&prefix)?;
+    // One run per prefix: a second one is refused at once, and never sweeps the first's
+    // shared memory. Held until the run's own sweep is done.
+    let _lock = boresight_lifecycle::PrefixLock::acquire(&prefix)?;
+    // With the lock ours, whatever carries the prefix is stale (a killed earlier run).
+    let stale = remove_leftovers(&prefix);
+    if stale > 0 {
+        eprintln!("launcher: removed {stale} stale shared-memory entries of an earlier run under prefix {prefix}");
+    }
     let result = run_fleet(plan, &prefix, timeout, started);
     // Everything of ours is reaped by now: whatever iceoryx2 left is stale.
     remove_leftovers(&prefix);

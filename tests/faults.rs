@@ -19,24 +19,27 @@ const SIGTERM: i32 = 15;
 const SIGCONT: i32 = 18;
 const SIGSTOP: i32 = 19;
 
-/// A paced demo (live integrator, ~6 s wall) whose process `target` ("publisher 1",
-/// "calibrator", "integrator", or "launcher") gets `signals` (signal, then pause after it)
-/// a second after the last publisher started. Returns the launcher's output.
-fn demo_with_signals(test: &str, target: &str, signals: &[(i32, Duration)]) -> (Output, String) {
-    let dir = scratch(test);
-    let pfx = prefix(test);
-    let scenario = write(&dir, "s.toml", &short_scenario(120.0, 10, 20.0));
+/// Starts the binary with `args`; its standard error comes line by line on the channel
+/// (and whole from the thread, once it ended), its standard output is collected.
+fn spawn_watched(
+    args: &[&str],
+) -> (
+    Collecting,
+    i32,
+    std::sync::mpsc::Receiver<String>,
+    std::thread::JoinHandle<String>,
+) {
     let mut child = Command::new(bin())
-        .args(["demo", "--scenario", scenario.to_str().unwrap()])
-        .args(["--json", "--quiet", "--prefix", &pfx])
+        .args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("start boresight");
-    let launcher_pid = child.id() as i32;
+    let pid = child.id() as i32;
     let stderr = child.stderr.take().expect("stderr");
     let (tx, rx) = std::sync::mpsc::channel::<String>();
+    // Read to the end: a closed pipe would fail the launcher's (and its children's) writes.
     let reader = std::thread::spawn(move || {
         let mut all = String::new();
         for line in BufReader::new(stderr).lines().map_while(Result::ok) {
@@ -46,7 +49,26 @@ fn demo_with_signals(test: &str, target: &str, signals: &[(i32, Duration)]) -> (
         }
         all
     });
-    let collecting = Collecting::new(child);
+    (Collecting::new(child), pid, rx, reader)
+}
+
+/// A paced demo (live integrator, ~6 s wall) whose process `target` ("publisher 1",
+/// "calibrator", "integrator", or "launcher") gets `signals` (signal, then pause after it)
+/// a second after the last publisher started. Returns the launcher's output.
+fn demo_with_signals(test: &str, target: &str, signals: &[(i32, Duration)]) -> (Output, String) {
+    let dir = scratch(test);
+    let pfx = prefix(test);
+    let scenario = write(&dir, "s.toml", &short_scenario(120.0, 10, 20.0));
+    let sc = scenario.to_str().unwrap();
+    let (collecting, launcher_pid, rx, reader) = spawn_watched(&[
+        "demo",
+        "--scenario",
+        sc,
+        "--json",
+        "--quiet",
+        "--prefix",
+        &pfx,
+    ]);
     // "launcher: started publisher 3 (pid N)": every process runs.
     let mut pids = std::collections::BTreeMap::new();
     while let Ok(line) = rx.recv_timeout(Duration::from_secs(60)) {
@@ -174,9 +196,12 @@ fn now_rfc3339() -> String {
     )
 }
 
+/// One radar's recording: its CAT048 blocks, and the number of records in them.
+type Recording = (Vec<Vec<u8>>, u64);
+
 /// A scenario starting now; its radars' plots as CAT048 blocks of up to 8 records each
 /// (SAC 0, SIC = radar id), per radar, and the number of records.
-fn recordings(seconds: f64) -> (boresight_scenario::Scenario, Vec<(Vec<Vec<u8>>, u64)>) {
+fn recordings(seconds: f64) -> (boresight_scenario::Scenario, Vec<Recording>) {
     let text = short_scenario(seconds, 10, 0.0).replace(
         "start_utc = 2026-06-01T11:58:00Z",
         &format!("start_utc = {}", now_rfc3339()),
@@ -521,4 +546,79 @@ fn same_site_scenario(text: &str) -> String {
         .collect();
     assert!(positions.len() >= 2, "positions in the default scenario");
     text.replacen(positions[1], positions[0], 1)
+}
+
+// ---------------------------------------------------------------- a run owns its prefix
+
+#[test]
+fn a_second_run_on_a_prefix_is_refused_and_a_shorter_prefix_leaves_a_longer_ones_files() {
+    let dir = scratch("prefix");
+    let scenario = write(&dir, "s.toml", &short_scenario(120.0, 10, 20.0));
+    let s = scenario.to_str().unwrap();
+    // Not ending in `_`: `<pfx>X` starts with it, as `zzAX` starts with `zzA`.
+    let short = format!("zz{}A", std::process::id());
+    let long = format!("{short}X");
+    let mut first = Command::new(bin())
+        .args([
+            "demo",
+            "--scenario",
+            s,
+            "--json",
+            "--quiet",
+            "--prefix",
+            &long,
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start boresight");
+    let stderr = first.stderr.take().expect("stderr");
+    let mut lines = BufReader::new(stderr).lines().map_while(Result::ok);
+    assert!(
+        lines.any(|l| l.contains("started publisher 3")),
+        "the first run started"
+    );
+    let first = Collecting::new(first);
+    let before = shm_leftovers(&long).len();
+    assert!(before > 0, "the first run has shared memory");
+    // The same prefix: refused at once, one line, the first run untouched.
+    let second = run(
+        &["demo", "--scenario", s, "--json", "--prefix", &long],
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    assert!(err.contains("another run is using prefix"), "{err}");
+    // A prefix the first one's starts with: runs, sweeps its own files only.
+    let other = run(
+        &[
+            "demo",
+            "--scenario",
+            s,
+            "--json",
+            "--quiet",
+            "--prefix",
+            &short,
+        ],
+        Duration::from_secs(120),
+    );
+    assert_eq!(
+        other.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&other.stderr)
+    );
+    let out = first.finish(Duration::from_secs(120));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "the first run was not disturbed"
+    );
+    let r = json(&out.stdout);
+    assert_eq!(r["plots"]["lost"].as_u64(), Some(0), "{}", r["plots"]);
+    let leftovers = [shm_leftovers(&long), shm_leftovers(&short)].concat();
+    sweep(&long);
+    sweep(&short);
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
 }

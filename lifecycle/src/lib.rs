@@ -12,12 +12,15 @@
 //! Linux only (`PR_SET_PDEATHSIG`, `wait4`).
 
 mod leftovers;
+mod lock;
 mod process;
 mod run_dir;
 
+pub use leftovers::owned_by;
 pub use leftovers::{
     find_leftovers, find_leftovers_in, remove_leftovers, remove_leftovers_in, ICEORYX2_DIRS,
 };
+pub use lock::{live_longer_prefixes, lock_path, PrefixLock};
 pub use process::{stop_all, CpuTimes, Exit, ManagedProcess, PARENT_GONE_EXIT_CODE, STOP_GRACE};
 pub use run_dir::{unique_prefix, RunDir};
 
@@ -31,6 +34,16 @@ pub enum LifecycleError {
     #[error("starting {name}")]
     Spawn {
         name: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Another run holds the prefix.
+    #[error("another run is using prefix {prefix:?} ({holder}); choose another --prefix, or wait for it to end")]
+    PrefixInUse { prefix: String, holder: String },
+    /// The prefix's lock file could not be opened.
+    #[error("the lock file {} of the run's prefix", path.display())]
+    Lock {
+        path: PathBuf,
         #[source]
         source: std::io::Error,
     },

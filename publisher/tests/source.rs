@@ -535,8 +535,10 @@ fn live_udp_multicast_on_loopback_reaches_every_radars_receiver() {
         em8.send_plots(&[p]).expect("send");
         em9.send_plots(&[
             p,
+            // Another plot (not a duplicate: another range).
             Plot {
                 measured_utc_ns: p.measured_utc_ns + 1_000_000,
+                slant_range_m: p.slant_range_m + 500.0,
                 ..p
             },
         ])

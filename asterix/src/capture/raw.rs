@@ -126,11 +126,23 @@ impl<R: Read> RawAsterixReader<R> {
         let Some(len) = self.framed_len(0)? else {
             return Ok(None);
         };
-        // Its framing is confirmed by what follows it: the end, or a header of a length
-        // within the file.
+        // Its framing is confirmed by what follows it: the end of the file (or a header cut
+        // by it), a plausible block, or a known category's block cut by the end of the
+        // file. A block of an unknown category (which cannot be verified) is also confirmed
+        // by a next header within the file; one of a known category that does not decode is
+        // not (its LEN may be the damage: it would swallow the blocks behind it).
         self.fill(len + 3)?;
-        if self.eof && self.buf.len() == len {
+        if self.buf.len() < len + 3 || self.plausible(len)?.is_some() {
             return Ok(Some(len));
+        }
+        let next_len = usize::from(u16::from_be_bytes([self.buf[len + 1], self.buf[len + 2]]));
+        let next_known = KNOWN_CATEGORIES.contains(&self.buf[len]);
+        let cut_tail = next_known && next_len >= 3 && self.eof && len + next_len > self.buf.len();
+        if cut_tail {
+            return Ok(Some(len));
+        }
+        if KNOWN_CATEGORIES.contains(&self.buf[0]) {
+            return Ok(None);
         }
         Ok(self.framed_len(len)?.map(|_| len))
     }
@@ -170,6 +182,12 @@ impl<R: Read> RawAsterixReader<R> {
             });
         }
         let at = self.offset;
+        // A known category whose LEN runs past the end: a recording cut inside its last
+        // block, unless a plausible block is found inside.
+        let cut = KNOWN_CATEGORIES.contains(&self.buf[0])
+            && self.buf.len() >= 3
+            && usize::from(u16::from_be_bytes([self.buf[1], self.buf[2]])) > self.buf.len()
+            && self.eof;
         let mut skipped = 0u64;
         let mut i = 1;
         loop {
@@ -179,6 +197,12 @@ impl<R: Read> RawAsterixReader<R> {
                 let n = self.buf.len();
                 self.drop_front(n);
                 skipped += n as u64;
+                if cut && skipped == n as u64 {
+                    return Err(CaptureError::Truncated {
+                        offset: at + skipped,
+                        what: "ASTERIX block",
+                    });
+                }
                 return Err(CaptureError::Resynchronised {
                     offset: at,
                     skipped,
@@ -254,20 +278,20 @@ mod tests {
 
     #[test]
     fn splits_sound_blocks_of_any_category() {
-        let data = [48u8, 0, 4, 0, 34, 0, 3, 62, 0, 3];
+        let (a, b) = (north_marker(1), north_marker(2));
+        // A known block, one of an unknown category, another known one, an empty CAT062.
+        let mut data = a.clone();
+        data.extend([1u8, 0, 5, 9, 9]);
+        data.extend(&b);
+        data.extend([62u8, 0, 3]);
         let (blocks, errors) = read_all(&data);
         assert!(errors.is_empty(), "{errors:?}");
-        assert_eq!(
-            blocks[0],
-            RawFileBlock {
-                offset: 0,
-                data: vec![48, 0, 4, 0]
-            }
-        );
+        let n = a.len() as u64;
         assert_eq!(
             blocks.iter().map(|b| b.offset).collect::<Vec<_>>(),
-            [0, 4, 7]
+            [0, n, n + 5, n + 5 + b.len() as u64]
         );
+        assert_eq!(blocks[1].data, [1, 0, 5, 9, 9]);
         assert!(RawAsterixReader::new(&[][..]).next().is_none());
     }
 
