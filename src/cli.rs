@@ -265,6 +265,11 @@ struct BenchAccuracyArgs {
     /// and the two-radar long baseline) when given. Named by the file's stem.
     #[arg(long = "scenario")]
     scenarios: Vec<PathBuf>,
+    /// The calibrator's configuration as JSON (any subset of its keys; the rest default),
+    /// e.g. `{"joint": {"layout": {"range_gain": true}}}`; `--estimator` and
+    /// `--min-crossing-angle-deg` override it.
+    #[arg(long)]
+    calibrator_config: Option<PathBuf>,
     #[arg(long)]
     json: bool,
 }
@@ -518,8 +523,17 @@ fn bench_accuracy(args: BenchAccuracyArgs) -> anyhow::Result<ExitCode> {
         min_crossing_angle_deg,
         estimator,
         scenarios,
+        calibrator_config,
         json,
     } = args;
+    let base: boresight_calibrator::CalibratorConfig = match &calibrator_config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?
+        }
+        None => Default::default(),
+    };
     let scenarios = if scenarios.is_empty() {
         accuracy::default_scenarios()
     } else {
@@ -543,7 +557,7 @@ fn bench_accuracy(args: BenchAccuracyArgs) -> anyhow::Result<ExitCode> {
     let config = boresight_calibrator::CalibratorConfig {
         min_crossing_angle_deg,
         estimator: estimator.kind(),
-        ..Default::default()
+        ..base
     };
     let started = std::time::Instant::now();
     let report = accuracy::run_with_config(&args, &config)?;

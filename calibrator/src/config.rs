@@ -146,6 +146,21 @@ pub struct SyncConfig {
     /// the displacement the alignment errors cause (0.3° at 250 km ≈ 1.3 km) plus
     /// the motion since the other radar's plot.
     pub association_gate_m: f64,
+    /// A plot farther than this many σ from where the radar's last two plots of the
+    /// aircraft predict it is off the track and not used ([`crate::sync`], "Plots off the
+    /// aircraft's track"); σ² = 6 σ_plot² + `manoeuvre_m`². Default 5.
+    pub track_gate_sigmas: f64,
+    /// What a manoeuvre may move an aircraft from its straight-line prediction over a scan,
+    /// metres (default 300: 10 m/s² over 7.5 s).
+    pub manoeuvre_m: f64,
+}
+
+fn default_track_gate_sigmas() -> f64 {
+    5.0
+}
+
+fn default_manoeuvre_m() -> f64 {
+    300.0
 }
 
 impl Default for SyncConfig {
@@ -154,6 +169,8 @@ impl Default for SyncConfig {
             mode: SyncMode::Interpolate,
             max_gap_scans: 1.5,
             association_gate_m: 3000.0,
+            track_gate_sigmas: default_track_gate_sigmas(),
+            manoeuvre_m: default_manoeuvre_m(),
         }
     }
 }
@@ -301,6 +318,12 @@ impl CalibratorConfig {
         }
         if !pos(self.sync.association_gate_m) {
             return Err(ConfigError::BadValue("sync.association_gate_m"));
+        }
+        if !pos(self.sync.track_gate_sigmas) {
+            return Err(ConfigError::BadValue("sync.track_gate_sigmas"));
+        }
+        if !(self.sync.manoeuvre_m.is_finite() && self.sync.manoeuvre_m >= 0.0) {
+            return Err(ConfigError::BadValue("sync.manoeuvre_m"));
         }
         if let SyncMode::Simultaneous { tolerance_ns } = self.sync.mode {
             if tolerance_ns < 0 {

@@ -38,13 +38,30 @@
 //!   gaps.
 //!
 //! Each sample also carries the aircraft's **velocity** (for the joint estimator's
-//! time offsets), in ECEF: the slope of the reference radar's two plots of the aircraft
-//! *before* the reference plot (each gap within the maximum), so that its noise is
-//! independent of the sample's measurements. The slope of the plots the sample is made of
-//! would correlate the time-offset column with the measurement noise and bias the time
-//! offsets by ≈ σ_ρ²/(Δt v_r²) (20 ms for 70 m over a 10 s scan at 150 m/s radial speed);
-//! independent noise only dilutes them, by var(v noise)/var(v_r) < 1 %. The velocity is
-//! that of a scan and a half earlier: exact for straight flight.
+//! time offsets), in ECEF: the least-squares slope of the reference radar's plots of the
+//! aircraft around the reference plot, **without the reference plot itself**: up to two
+//! before it and up to two after it (each consecutive gap within the maximum; at least one
+//! on each side, else no velocity), so that its noise is independent of the sample's
+//! measurements. The slope of the plots the sample is made of would correlate the
+//! time-offset column with the measurement noise and bias the time offsets by
+//! ≈ σ_ρ²/(Δt v_r²) (20 ms for 70 m over a 10 s scan at 150 m/s radial speed); independent
+//! noise only dilutes them, by var(v noise)/var(v) — and that is not small: a backward
+//! difference of two plots at 100 km has a cross-range velocity noise of √2·140 m/4.5 s =
+//! 44 m/s, which diluted the time offsets by 3–9 % (3–7 σ, measured on
+//! scenarios/realistic.toml with only the time offsets on). The centred four-plot slope has
+//! a twentieth of that variance (σ²/(10T²) against 2σ²/T²) and is the velocity *at* the
+//! reference time (a turn's lag cancels to first order). The sample therefore waits for the
+//! reference radar's next two plots too (at most two maximum gaps).
+//!
+//! # Plots off the aircraft's track
+//! A radar's plot that is not where the radar's own last two plots of the aircraft put it
+//! (linear prediction; horizontal distance beyond [`SyncConfig::track_gate_sigmas`] times
+//! √(6 σ² + σ_m²), σ the larger of σ_ρ and r·σ_θ and σ_m = [`SyncConfig::manoeuvre_m`]) is
+//! not used (counted `plots_off_track`): a reflection carries the aircraft's Mode S address
+//! and Mode 3/A from 5–60° away, and a velocity or an interpolation through it is off by
+//! kilometres. Two such plots in a row (from different scans) restart the radar's history
+//! of the aircraft (a real jump). A second plot of one radar within half a scan of its last
+//! one is not used either (`plots_same_scan`): a radar sees an aircraft once per scan.
 //!
 //! [`SyncMode::Simultaneous`] instead takes plots measured within a tolerance of
 //! each other as they are, for scenarios whose radars see each aircraft at the same
@@ -107,23 +124,6 @@ pub struct Sample {
     /// The aircraft's velocity, ECEF, m/s (module documentation); `None` without a plot pair.
     #[serde(default)]
     pub velocity_ecef_mps: Option<[f64; 3]>,
-}
-
-/// A pair's velocity, ECEF, m/s; `None` unless `a` is before `b`.
-fn pair_velocity(site: &SiteGeometry, a: &TrackPlot, b: &TrackPlot) -> Option<[f64; 3]> {
-    let dt = (b.t_ns - a.t_ns) as f64 * 1e-9;
-    if !(dt > 0.0) {
-        return None;
-    }
-    let r = site.frame.rotation();
-    let mut v = [0.0; 3];
-    for (j, row) in r.iter().enumerate() {
-        let vj = (b.enu_m[j] - a.enu_m[j]) / dt;
-        for k in 0..3 {
-            v[k] += vj * row[k];
-        }
-    }
-    v.iter().all(|x| x.is_finite()).then_some(v)
 }
 
 /// One plot of an aircraft as a radar's track history keeps it.
@@ -234,6 +234,15 @@ pub struct SyncStats {
     pub samples_three_radars: u64,
     /// Aircraft forgotten after a long silence.
     pub aircraft_purged: u64,
+    /// Plots off the aircraft's track in that radar (module documentation): not used.
+    #[serde(default)]
+    pub plots_off_track: u64,
+    /// A radar's second plot of an aircraft within half a scan: not used.
+    #[serde(default)]
+    pub plots_same_scan: u64,
+    /// Samples without a velocity (no plot of the reference radar on one side in time).
+    #[serde(default)]
+    pub samples_without_velocity: u64,
 }
 
 /// A reference plot waiting for the other radars' next plots.
@@ -245,9 +254,67 @@ struct Pending {
     waiting: Vec<usize>,
     collected: Vec<SampleMeasurement>,
     deadline_ns: i64,
-    /// The reference radar's velocity of the aircraft before the reference plot, ECEF.
+    /// The velocity of the aircraft, ECEF: the backward slope of the reference radar's plots
+    /// before the reference plot, replaced by the centred fit once a plot after it came.
     #[serde(default)]
     velocity_ecef_mps: Option<[f64; 3]>,
+    /// The reference radar's plots around the reference plot the velocity is fitted to
+    /// (module documentation): those before it, then those after it as they come.
+    #[serde(default)]
+    velocity_plots: Vec<TrackPlot>,
+    /// How many of `velocity_plots` are after the reference plot.
+    #[serde(default)]
+    velocity_after: u8,
+}
+
+/// Plots of the reference radar after the reference plot its velocity waits for.
+const VELOCITY_PLOTS_AFTER: u8 = 2;
+
+impl Pending {
+    /// Waiting neither for another radar nor for the reference radar's next plots.
+    fn complete(&self) -> bool {
+        self.waiting.is_empty()
+            && (self.velocity_after >= VELOCITY_PLOTS_AFTER || self.velocity_plots.is_empty())
+    }
+}
+
+/// The least-squares slope of `plots` (the reference radar's, in its frame) in ECEF, m/s;
+/// `None` without a plot on each side of `t_ns`.
+fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot], t_ns: i64) -> Option<[f64; 3]> {
+    let before = plots.iter().any(|p| p.t_ns < t_ns);
+    let after = plots.iter().any(|p| p.t_ns > t_ns);
+    if !(before && after) {
+        return None;
+    }
+    let n = plots.len() as f64;
+    let tm = plots.iter().map(|p| (p.t_ns - t_ns) as f64 * 1e-9).sum::<f64>() / n;
+    let mut sxx = 0.0;
+    let mut sxy = [0.0; 3];
+    let mut mean = [0.0; 3];
+    for p in plots {
+        for (m, e) in mean.iter_mut().zip(p.enu_m) {
+            *m += e / n;
+        }
+    }
+    for p in plots {
+        let dt = (p.t_ns - t_ns) as f64 * 1e-9 - tm;
+        sxx += dt * dt;
+        for j in 0..3 {
+            sxy[j] += dt * (p.enu_m[j] - mean[j]);
+        }
+    }
+    if !(sxx > 0.0) {
+        return None;
+    }
+    let r = site.frame.rotation();
+    let mut v = [0.0; 3];
+    for (j, row) in r.iter().enumerate() {
+        let vj = sxy[j] / sxx;
+        for k in 0..3 {
+            v[k] += vj * row[k];
+        }
+    }
+    v.iter().all(|x| x.is_finite()).then_some(v)
 }
 
 /// What the synchronizer keeps of one aircraft.
@@ -259,6 +326,9 @@ struct AircraftTrack {
     last_seen_ns: i64,
     /// Reference points of used samples (t, ECEF), oldest first: the track history M1 predicts from.
     references: VecDeque<(i64, [f64; 3])>,
+    /// Per radar index, plots in a row found off the track (module documentation).
+    #[serde(default)]
+    off_track: Vec<u8>,
 }
 
 impl AircraftTrack {
@@ -268,6 +338,7 @@ impl AircraftTrack {
             pending: Vec::new(),
             last_seen_ns: 0,
             references: VecDeque::new(),
+            off_track: vec![0; radars],
         }
     }
 }
@@ -565,16 +636,59 @@ impl Synchronizer {
         };
         let stats = &mut self.stats;
         let gap = max_gap_ns(&sites[radar], cfg);
-        // The radar's two plots before this one: the velocity, should this plot be a reference.
-        let history = &track.per_radar[radar];
-        let velocity_before = match (history.len() >= 2)
-            .then(|| (history[history.len() - 2], history[history.len() - 1]))
-        {
-            Some((a, b)) if b.t_ns - a.t_ns <= gap && tp.t_ns - b.t_ns <= gap => {
-                pair_velocity(&sites[radar], &a, &b)
+        if track.off_track.len() != n {
+            track.off_track = vec![0; n];
+        }
+        match off_track(&sites[radar], cfg, &track.per_radar[radar], &tp) {
+            Some(TrackCheck::SameScan) => {
+                stats.plots_same_scan += 1;
+                return;
             }
-            _ => None,
-        };
+            Some(TrackCheck::OffTrack) if track.off_track[radar] == 0 => {
+                stats.plots_off_track += 1;
+                track.off_track[radar] = 1;
+                return;
+            }
+            // The second in a row: the aircraft is there; its history restarts.
+            Some(TrackCheck::OffTrack) => {
+                stats.plots_off_track += 1;
+                track.per_radar[radar].clear();
+                track.off_track[radar] = 0;
+            }
+            None => track.off_track[radar] = 0,
+        }
+        // The radar's plots before this one (chained within the gap): the velocity's, should
+        // this plot be a reference.
+        let history = &track.per_radar[radar];
+        let mut velocity_before: Vec<TrackPlot> = Vec::with_capacity(PLOTS_KEPT);
+        let mut next_t = tp.t_ns;
+        for p in history.iter().rev() {
+            if next_t - p.t_ns > gap || p.t_ns >= next_t {
+                break;
+            }
+            velocity_before.insert(0, *p);
+            next_t = p.t_ns;
+        }
+        // This plot continues the velocity of the samples this radar is the reference of.
+        for p in track.pending.iter_mut() {
+            if p.reference.radar_index != radar
+                || p.velocity_plots.is_empty()
+                || p.velocity_after >= VELOCITY_PLOTS_AFTER
+                || tp.t_ns <= p.t_ns
+            {
+                continue;
+            }
+            let last_t = p.velocity_plots.last().map_or(p.t_ns, |l| l.t_ns.max(p.t_ns));
+            if tp.t_ns - last_t <= gap {
+                p.velocity_plots.push(tp);
+                p.velocity_after += 1;
+                if let Some(v) = fitted_velocity(&sites[radar], &p.velocity_plots, p.t_ns) {
+                    p.velocity_ecef_mps = Some(v);
+                }
+            } else {
+                p.velocity_after = VELOCITY_PLOTS_AFTER;
+            }
+        }
         match cfg.mode {
             SyncMode::Interpolate => {
                 let prev = track.per_radar[radar].back().copied();
@@ -650,6 +764,11 @@ impl Synchronizer {
                     if waiting.is_empty() && collected.is_empty() {
                         stats.references_without_partner += 1;
                     } else {
+                        if !velocity_before.is_empty() {
+                            // The reference radar's next plots, for the velocity.
+                            deadline = deadline
+                                .max(tp.t_ns + i64::from(VELOCITY_PLOTS_AFTER) * gap);
+                        }
                         track.pending.push(Pending {
                             t_ns: tp.t_ns,
                             reference: direct,
@@ -657,7 +776,10 @@ impl Synchronizer {
                             waiting,
                             collected,
                             deadline_ns: deadline,
-                            velocity_ecef_mps: velocity_before,
+                            // Until a plot after it comes: the backward slope.
+                            velocity_ecef_mps: backward_velocity(&sites[radar], &velocity_before),
+                            velocity_plots: velocity_before,
+                            velocity_after: 0,
                         });
                     }
                 }
@@ -681,7 +803,11 @@ impl Synchronizer {
                         waiting: (0..n).filter(|&r| r != radar).collect(),
                         collected: Vec::new(),
                         deadline_ns: tp.t_ns.saturating_add(tolerance_ns),
-                        velocity_ecef_mps: velocity_before,
+                        // Simultaneous samples do not wait for later plots: the velocity is
+                        // the backward slope.
+                        velocity_ecef_mps: backward_velocity(&sites[radar], &velocity_before),
+                        velocity_plots: velocity_before,
+                        velocity_after: VELOCITY_PLOTS_AFTER,
                     }),
                 }
                 push_plot(&mut track.per_radar[radar], tp);
@@ -690,7 +816,7 @@ impl Synchronizer {
         // Samples that have heard from every radar they waited for.
         let (ready, still): (Vec<Pending>, Vec<Pending>) = std::mem::take(&mut track.pending)
             .into_iter()
-            .partition(|p| p.waiting.is_empty());
+            .partition(Pending::complete);
         track.pending = still;
         for p in ready {
             finish(stats, key, p, out);
@@ -783,6 +909,10 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
         stats.references_without_partner += 1;
         return;
     }
+    let velocity = p.velocity_ecef_mps;
+    if velocity.is_none() {
+        stats.samples_without_velocity += 1;
+    }
     p.collected.sort_by(|a, b| {
         a.gap_s
             .total_cmp(&b.gap_s)
@@ -801,8 +931,56 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
         key,
         altitude_m: p.altitude_m,
         members,
-        velocity_ecef_mps: p.velocity_ecef_mps,
+        velocity_ecef_mps: velocity,
     });
+}
+
+/// The slope of the last two of `plots` (all before the sample: no plot after it came),
+/// ECEF, m/s.
+fn backward_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<[f64; 3]> {
+    let [.., a, b] = plots else { return None };
+    fitted_velocity(site, &[*a, *b], a.t_ns + (b.t_ns - a.t_ns) / 2)
+}
+
+/// Why a plot is not on the aircraft's track in its radar (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TrackCheck {
+    SameScan,
+    OffTrack,
+}
+
+/// Checks `tp` against the radar's last plots of the aircraft; `None`: on the track (or no
+/// track to check against).
+fn off_track(
+    site: &SiteGeometry,
+    cfg: &SyncConfig,
+    history: &VecDeque<TrackPlot>,
+    tp: &TrackPlot,
+) -> Option<TrackCheck> {
+    let last = history.back()?;
+    let half_scan = (0.5 * site.scan_period_s * 1e9) as i64;
+    if tp.t_ns - last.t_ns < half_scan {
+        return Some(TrackCheck::SameScan);
+    }
+    let gap = max_gap_ns(site, cfg);
+    let n = history.len();
+    if n < 2 {
+        return None;
+    }
+    let (a, b) = (history[n - 2], history[n - 1]);
+    if !(b.t_ns > a.t_ns && b.t_ns - a.t_ns <= gap && tp.t_ns - b.t_ns <= gap) {
+        return None;
+    }
+    let f = (tp.t_ns - b.t_ns) as f64 / (b.t_ns - a.t_ns) as f64;
+    let de = b.enu_m[0] + f * (b.enu_m[0] - a.enu_m[0]) - tp.enu_m[0];
+    let dn = b.enu_m[1] + f * (b.enu_m[1] - a.enu_m[1]) - tp.enu_m[1];
+    let ground_m = tp.enu_m[0].hypot(tp.enu_m[1]);
+    let sigma = site.sigma_range_m.max(ground_m * site.sigma_azimuth_rad);
+    // Prediction from two plots at f ≈ 1: (1+f)²σ² + f²σ², plus the plot's own σ².
+    let var = ((1.0 + f) * (1.0 + f) + f * f + 1.0) * sigma * sigma
+        + cfg.manoeuvre_m * cfg.manoeuvre_m;
+    let limit = cfg.track_gate_sigmas * var.sqrt();
+    (de.hypot(dn) > limit).then_some(TrackCheck::OffTrack)
 }
 
 /// Serialises a map whose keys are not strings (JSON object keys must be) as a
