@@ -49,6 +49,11 @@ pub struct JointConfig {
     /// the prior, growing with altitude. Both σ 0: the converted height (with the common
     /// corrections) is taken as exact.
     pub isa_deviation_sigma_k: f64,
+    /// σ of each aircraft's transponder delay, metres (≥ 0; 0: not modelled): a range error
+    /// the same in every radar and every sample of the aircraft, eliminated per aircraft
+    /// ([`crate::estimator::aircraft_effect`]). Default 25 m: ICAO's ±0.25 µs (Mode S) to
+    /// ±0.5 µs (Mode A/C) reply-delay tolerance is ±37 to ±75 m.
+    pub transponder_delay_sigma_m: f64,
     /// Samples in the χ² window (the window holds between half and all of them), ≥ 2.
     pub window_samples: u64,
     /// χ² quantile above which the window says model mismatch, in (0, 1).
@@ -63,6 +68,7 @@ impl Default for JointConfig {
             geoid_height_m: 0.0,
             height_sigma_m: 50.0,
             isa_deviation_sigma_k: 2.0,
+            transponder_delay_sigma_m: 25.0,
             window_samples: 400,
             mismatch_probability: 0.999,
         }
@@ -380,6 +386,9 @@ impl CalibratorConfig {
         }
         if !(j.isa_deviation_sigma_k.is_finite() && j.isa_deviation_sigma_k >= 0.0) {
             return Err(ConfigError::BadValue("joint.isa_deviation_sigma_k"));
+        }
+        if !(j.transponder_delay_sigma_m.is_finite() && j.transponder_delay_sigma_m >= 0.0) {
+            return Err(ConfigError::BadValue("joint.transponder_delay_sigma_m"));
         }
         if j.window_samples < 2 {
             return Err(ConfigError::BadValue("joint.window_samples"));

@@ -49,6 +49,7 @@ use crate::estimator::{
     parameter_count, solve_joint_information, AtmosphereParameter, JointLayout, JointParameterKind,
     ATMOSPHERE_PARAMETERS, PARAMETERS_PER_RADAR,
 };
+use crate::estimator::aircraft_effect::{AircraftEffects, SampleEffect};
 use crate::information::solve_information;
 
 /// Mean earth radius of the joint bound's curvature drop, metres.
@@ -176,6 +177,10 @@ pub struct JointCrlbTarget {
     pub height_sigma_m: Option<f64>,
     /// ∂h/∂ΔT of the pressure-altitude conversion, metres per kelvin.
     pub height_per_kelvin_m: f64,
+    /// The aircraft (a stable key), for its transponder delay; `None`: its only sample.
+    pub aircraft: Option<u64>,
+    /// The sample's time, UTC ns (when an aircraft's delay is forgotten).
+    pub t_ns: i64,
 }
 
 /// The per-sample joint information J_ββ − J_βp J_pp⁻¹ J_pβ over the sample's radars in the
@@ -187,6 +192,16 @@ pub fn joint_sample_information(
     radars: &[JointCrlbRadar],
     layout: JointLayout,
 ) -> Option<Vec<f64>> {
+    joint_sample_information_with_delay(target, radars, layout).map(|(info, _, _)| info)
+}
+
+/// As [`joint_sample_information`], and the transponder delay's column (1 in every range
+/// row, [`crate::estimator::aircraft_effect`]) after the position is eliminated: J_βd, J_dd.
+pub fn joint_sample_information_with_delay(
+    target: &JointCrlbTarget,
+    radars: &[JointCrlbRadar],
+    layout: JointLayout,
+) -> Option<(Vec<f64>, Vec<f64>, f64)> {
     let m = radars.len();
     let height_sigma = target.height_sigma_m.filter(|s| *s > 0.0);
     let d = if height_sigma.is_some() { 3 } else { 2 };
@@ -199,8 +214,9 @@ pub fn joint_sample_information(
         d + per_radar + AtmosphereParameter::IsaDeviation.slot(),
     );
     let per_kelvin = target.height_per_kelvin_m;
-    // H over (p, β), and the weights.
-    let mut h = DMatrix::zeros(rows, d + cols);
+    // H over (p, β, d), and the weights.
+    let delay_col = d + cols;
+    let mut h = DMatrix::zeros(rows, d + cols + 1);
     let mut w = vec![0.0; rows];
     let (tx, ty) = (target.position.x_m, target.position.y_m);
     for (i, r) in radars.iter().enumerate() {
@@ -215,6 +231,7 @@ pub fn joint_sample_information(
         let grad_range = [scale * dx, scale * dy];
         let grad_az = [dy / ground2, -dx / ground2];
         let (rr, ra) = (2 * i, 2 * i + 1);
+        h[(rr, delay_col)] = 1.0;
         h[(rr, 0)] = grad_range[0];
         h[(rr, 1)] = grad_range[1];
         h[(ra, 0)] = grad_az[0];
@@ -252,17 +269,20 @@ pub fn joint_sample_information(
     if !(h.iter().all(|v| v.is_finite()) && w.iter().all(|v| v.is_finite() && *v > 0.0)) {
         return None;
     }
-    let wh = DMatrix::from_fn(rows, d + cols, |r, c| w[r] * h[(r, c)]);
+    let wh = DMatrix::from_fn(rows, d + cols + 1, |r, c| w[r] * h[(r, c)]);
     let j = h.transpose() * wh;
     let jpp = j.view((0, 0), (d, d)).into_owned();
-    let jbp = j.view((d, 0), (cols, d)).into_owned();
-    let jbb = j.view((d, d), (cols, cols)).into_owned();
+    let jbp = j.view((d, 0), (cols + 1, d)).into_owned();
+    let jbb = j.view((d, d), (cols + 1, cols + 1)).into_owned();
     let inv = jpp.try_inverse()?;
     let info = jbb - &jbp * inv * jbp.transpose();
     let out: Vec<f64> = (0..cols * cols)
         .map(|k| info[(k / cols, k % cols)])
         .collect();
-    out.iter().all(|v| v.is_finite()).then_some(out)
+    let l_ab: Vec<f64> = (0..cols).map(|k| info[(k, cols)]).collect();
+    let l_aa = info[(cols, cols)];
+    (out.iter().chain(&l_ab).all(|v| v.is_finite()) && l_aa.is_finite())
+        .then_some((out, l_ab, l_aa))
 }
 
 /// The accumulated joint bound over all radars.
@@ -274,6 +294,15 @@ pub struct JointCrlbAccumulator {
     /// [`AtmosphereParameter::index`]).
     information: Vec<f64>,
     samples: u64,
+    /// σ_d of the transponder delays, metres (0: not modelled); `information` is then the
+    /// effective one, the delays eliminated ([`crate::estimator::aircraft_effect`]).
+    #[serde(default)]
+    transponder_delay_sigma_m: f64,
+    #[serde(default)]
+    effects: AircraftEffects,
+    /// η is not needed for a bound: the effects fold into this scratch vector.
+    #[serde(skip)]
+    scratch_eta: Vec<f64>,
 }
 
 impl JointCrlbAccumulator {
@@ -284,12 +313,31 @@ impl JointCrlbAccumulator {
             layout,
             information: vec![0.0; p * p],
             samples: 0,
+            transponder_delay_sigma_m: 0.0,
+            effects: AircraftEffects::new(),
+            scratch_eta: Vec::new(),
         }
+    }
+
+    /// The bound with each aircraft's transponder delay a random effect of σ `sigma_m`
+    /// (0: not modelled, the default), as [`crate::estimator::JointEstimator::with_transponder_delay`].
+    pub fn with_transponder_delay(mut self, sigma_m: f64) -> Self {
+        self.set_transponder_delay(sigma_m);
+        self
+    }
+
+    pub fn set_transponder_delay(&mut self, sigma_m: f64) {
+        self.transponder_delay_sigma_m = if sigma_m.is_finite() && sigma_m > 0.0 {
+            sigma_m
+        } else {
+            0.0
+        };
     }
 
     /// True when the arrays match `radars` (a restored state is checked).
     pub fn is_consistent(&self, radars: usize) -> bool {
-        self.n == radars && self.information.len() == parameter_count(radars).pow(2)
+        let p = parameter_count(radars);
+        self.n == radars && self.information.len() == p * p && self.effects.is_consistent(p)
     }
 
     /// Takes a (possibly changed) configuration's layout after a restore: a parameter switched
@@ -303,7 +351,9 @@ impl JointCrlbAccumulator {
         if radars.iter().any(|r| r.radar_index >= self.n) {
             return;
         }
-        let Some(info) = joint_sample_information(target, radars, self.layout) else {
+        let Some((info, l_ab, l_aa)) =
+            joint_sample_information_with_delay(target, radars, self.layout)
+        else {
             return;
         };
         let p = parameter_count(self.n);
@@ -323,6 +373,32 @@ impl JointCrlbAccumulator {
             }
         }
         self.samples += 1;
+        if self.transponder_delay_sigma_m > 0.0 {
+            let columns: Vec<usize> = (0..cols).map(index).collect();
+            let effect = SampleEffect {
+                columns: &columns,
+                l_ab: &l_ab,
+                l_aa,
+                eta_a: 0.0,
+            };
+            self.scratch_eta.resize(p, 0.0);
+            let key = target.aircraft.unwrap_or(u64::MAX - self.samples);
+            self.effects.fold(
+                &mut self.information,
+                &mut self.scratch_eta,
+                p,
+                key,
+                target.t_ns,
+                &effect,
+                self.transponder_delay_sigma_m.powi(-2),
+            );
+            if target.aircraft.is_none() {
+                self.effects.forget(key);
+            }
+            if self.samples.is_multiple_of(crate::estimator::HOLD_REFRESH) {
+                self.effects.purge(target.t_ns);
+            }
+        }
     }
 
     /// √CRLB per radar and parameter ([`JointParameterKind::slot`] order; units of the

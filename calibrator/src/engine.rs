@@ -37,7 +37,7 @@ use crate::estimator::{
     PARAMETERS_PER_RADAR,
 };
 use crate::intersection::{reference_point, IntersectionFailure, ReferencePoint, Rule};
-use crate::sync::{Sample, SyncStats, Synchronizer};
+use crate::sync::{AircraftKey, Sample, SyncStats, Synchronizer};
 
 /// Why a synchronized sample was not used. Counted per reason, and per radar of the sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, thiserror::Error, Serialize, Deserialize)]
@@ -541,8 +541,12 @@ impl Calibrator {
                     jc.window_samples,
                     jc.mismatch_probability,
                 );
+                j.set_transponder_delay(jc.transponder_delay_sigma_m);
                 match restored.joint_crlb.as_mut() {
-                    Some(b) => b.set_layout(jc.layout),
+                    Some(b) => {
+                        b.set_layout(jc.layout);
+                        b.set_transponder_delay(jc.transponder_delay_sigma_m);
+                    }
                     None => restored.joint_crlb = joint_for(&config, restored.sites.len()).1,
                 }
             }
@@ -707,6 +711,8 @@ impl Calibrator {
                 velocity_mps,
                 height_sigma_m: sample.height.map(|h| h.sigma_m),
                 height_per_kelvin_m: sample.height.map_or(0.0, |h| h.per_kelvin_m),
+                aircraft: sample.aircraft,
+                t_ns: s.t_ns,
             };
             let radars: Vec<JointCrlbRadar> = s
                 .members
@@ -788,8 +794,18 @@ impl Calibrator {
                 sigma_m: jc.height_sigma_at_m(s.altitude_m),
                 per_kelvin_m,
             }),
+            aircraft: Some(aircraft_id(s.key)),
         };
         (sample, linearised_m)
+    }
+}
+
+/// A stable number per aircraft key (its transponder delay's key): the kind in the top byte.
+fn aircraft_id(key: AircraftKey) -> u64 {
+    match key {
+        AircraftKey::ModeS(a) => (1 << 56) | u64::from(a),
+        AircraftKey::Mode3A(c) => (2 << 56) | u64::from(c),
+        AircraftKey::Anonymous(n) => (3 << 56) | (n & ((1 << 56) - 1)),
     }
 }
 
@@ -803,14 +819,20 @@ fn joint_for(
     }
     let jc = &config.joint;
     (
-        Some(JointEstimator::new(
-            radars,
-            jc.layout,
-            config.unobservable_rcond,
-            jc.window_samples,
-            jc.mismatch_probability,
-        )),
-        Some(JointCrlbAccumulator::new(radars, jc.layout)),
+        Some(
+            JointEstimator::new(
+                radars,
+                jc.layout,
+                config.unobservable_rcond,
+                jc.window_samples,
+                jc.mismatch_probability,
+            )
+            .with_transponder_delay(jc.transponder_delay_sigma_m),
+        ),
+        Some(
+            JointCrlbAccumulator::new(radars, jc.layout)
+                .with_transponder_delay(jc.transponder_delay_sigma_m),
+        ),
     )
 }
 

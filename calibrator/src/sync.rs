@@ -40,8 +40,9 @@
 //! Each sample also carries the aircraft's **velocity** (for the joint estimator's
 //! time offsets), in ECEF: the least-squares slope of the reference radar's plots of the
 //! aircraft around the reference plot, **without the reference plot itself**: up to two
-//! before it and up to two after it (each consecutive gap within the maximum; at least one
-//! on each side, else no velocity), so that its noise is independent of the sample's
+//! before it and up to two after it (each consecutive gap within the maximum plus a scan:
+//! a missed detection does not hurt a straight-line fit as it hurts an interpolation; one
+//! side only when the track has no plot on the other), so that its noise is independent of the sample's
 //! measurements. The slope of the plots the sample is made of would correlate the
 //! time-offset column with the measurement noise and bias the time offsets by
 //! ≈ σ_ρ²/(Δt v_r²) (20 ms for 70 m over a 10 s scan at 150 m/s radial speed); independent
@@ -173,6 +174,40 @@ impl TrackPlot {
     }
 }
 
+/// The distance from `pos` to the nearest of the positions the aircraft's radars' last
+/// plots (linearly extrapolated, within their maximum gap) predict at `t_ns`; ∞ if none.
+fn gate_distance_m(
+    sites: &[SiteGeometry],
+    cfg: &SyncConfig,
+    track: &AircraftTrack,
+    pos: &Ecef,
+    t: i64,
+) -> f64 {
+    let mut best = f64::INFINITY;
+    for (q, plots) in track.per_radar.iter().enumerate() {
+        let (Some(last), Some(site)) = (plots.back(), sites.get(q)) else {
+            continue;
+        };
+        if t - last.t_ns > max_gap_ns(site, cfg) {
+            continue;
+        }
+        let mut enu = last.enu_m;
+        if plots.len() >= 2 && last.t_ns > plots[0].t_ns {
+            let f = (t - last.t_ns) as f64 / (last.t_ns - plots[0].t_ns) as f64;
+            for (k, v) in enu.iter_mut().enumerate() {
+                *v += f * (last.enu_m[k] - plots[0].enu_m[k]);
+            }
+        }
+        let predicted = site.frame.ecef_from_enu(&Enu {
+            east_m: enu[0],
+            north_m: enu[1],
+            up_m: enu[2],
+        });
+        best = best.min(predicted.distance_m(pos));
+    }
+    best
+}
+
 /// A radar's measurement brought to another time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InterpolatedMeasurement {
@@ -240,6 +275,10 @@ pub struct SyncStats {
     /// A radar's second plot of an aircraft within half a scan: not used.
     #[serde(default)]
     pub plots_same_scan: u64,
+    /// A Mode 3/A code (without Mode S) seen far from the recent aircraft of that code: two
+    /// aircraft share it; not used.
+    #[serde(default)]
+    pub plots_code_conflict: u64,
     /// Samples without a velocity (no plot of the reference radar on one side in time).
     #[serde(default)]
     pub samples_without_velocity: u64,
@@ -273,17 +312,15 @@ const VELOCITY_PLOTS_AFTER: u8 = 2;
 impl Pending {
     /// Waiting neither for another radar nor for the reference radar's next plots.
     fn complete(&self) -> bool {
-        self.waiting.is_empty()
-            && (self.velocity_after >= VELOCITY_PLOTS_AFTER || self.velocity_plots.is_empty())
+        self.waiting.is_empty() && self.velocity_after >= VELOCITY_PLOTS_AFTER
     }
 }
 
 /// The least-squares slope of `plots` (the reference radar's, in its frame) in ECEF, m/s;
-/// `None` without a plot on each side of `t_ns`.
+/// `None` with fewer than two plots. Centred when there are plots on both sides of the
+/// sample; one-sided (more noise, a lag in a turn) only when the track has none on one side.
 fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot], t_ns: i64) -> Option<[f64; 3]> {
-    let before = plots.iter().any(|p| p.t_ns < t_ns);
-    let after = plots.iter().any(|p| p.t_ns > t_ns);
-    if !(before && after) {
+    if plots.len() < 2 {
         return None;
     }
     let n = plots.len() as f64;
@@ -540,12 +577,33 @@ impl Synchronizer {
             return Some(AircraftKey::ModeS(plot.mode_s_address));
         }
         if let Some(code) = code {
+            // A code is not unique (reused, or set wrong): it names the aircraft only where
+            // that aircraft is (within the association gate of its prediction).
+            let near = |key: AircraftKey| {
+                self.aircraft.get(&key).is_some_and(|track| {
+                    gate_distance_m(sites, cfg, track, &tp.ecef(&sites[radar]), tp.t_ns)
+                        <= cfg.association_gate_m
+                })
+            };
             if let Some(&addr) = self.mode3a_alias.get(&code) {
-                if self.aircraft.contains_key(&AircraftKey::ModeS(addr)) {
+                if near(AircraftKey::ModeS(addr)) {
                     return Some(AircraftKey::ModeS(addr));
                 }
             }
-            return Some(AircraftKey::Mode3A(code));
+            let key = AircraftKey::Mode3A(code);
+            let recent = self.aircraft.get(&key).is_some_and(|track| {
+                track.per_radar.iter().enumerate().any(|(q, plots)| {
+                    plots
+                        .back()
+                        .is_some_and(|l| tp.t_ns - l.t_ns <= max_gap_ns(&sites[q], cfg))
+                })
+            });
+            if recent && !near(key) {
+                // Two aircraft with one code: neither is used while both are seen.
+                self.stats.plots_code_conflict += 1;
+                return None;
+            }
+            return Some(key);
         }
         let track_number = plot
             .has(PlotFlags::TRACK_NUMBER_VALID)
@@ -571,27 +629,7 @@ impl Synchronizer {
             {
                 continue;
             }
-            let mut best = f64::INFINITY;
-            for (q, plots) in track.per_radar.iter().enumerate() {
-                let Some(last) = plots.back() else { continue };
-                if t - last.t_ns > max_gap_ns(&sites[q], cfg) {
-                    continue;
-                }
-                let mut enu = last.enu_m;
-                if plots.len() >= 2 && last.t_ns > plots[0].t_ns {
-                    let f = (t - last.t_ns) as f64 / (last.t_ns - plots[0].t_ns) as f64;
-                    for (k, v) in enu.iter_mut().enumerate() {
-                        *v += f * (last.enu_m[k] - plots[0].enu_m[k]);
-                    }
-                }
-                let predicted = sites[q].frame.ecef_from_enu(&Enu {
-                    east_m: enu[0],
-                    north_m: enu[1],
-                    up_m: enu[2],
-                });
-                best = best.min(predicted.distance_m(&pos));
-            }
-            if best <= cfg.association_gate_m {
+            if gate_distance_m(sites, cfg, track, &pos, t) <= cfg.association_gate_m {
                 inside.push(key);
             }
         }
@@ -636,6 +674,9 @@ impl Synchronizer {
         };
         let stats = &mut self.stats;
         let gap = max_gap_ns(&sites[radar], cfg);
+        // The velocity's plots may be a missed detection apart (a straight-line fit is not
+        // hurt by it as an interpolation is).
+        let velocity_gap = gap + (sites[radar].scan_period_s * 1e9).round() as i64;
         if track.off_track.len() != n {
             track.off_track = vec![0; n];
         }
@@ -663,7 +704,7 @@ impl Synchronizer {
         let mut velocity_before: Vec<TrackPlot> = Vec::with_capacity(PLOTS_KEPT);
         let mut next_t = tp.t_ns;
         for p in history.iter().rev() {
-            if next_t - p.t_ns > gap || p.t_ns >= next_t {
+            if next_t - p.t_ns > velocity_gap || p.t_ns >= next_t {
                 break;
             }
             velocity_before.insert(0, *p);
@@ -672,14 +713,13 @@ impl Synchronizer {
         // This plot continues the velocity of the samples this radar is the reference of.
         for p in track.pending.iter_mut() {
             if p.reference.radar_index != radar
-                || p.velocity_plots.is_empty()
                 || p.velocity_after >= VELOCITY_PLOTS_AFTER
                 || tp.t_ns <= p.t_ns
             {
                 continue;
             }
             let last_t = p.velocity_plots.last().map_or(p.t_ns, |l| l.t_ns.max(p.t_ns));
-            if tp.t_ns - last_t <= gap {
+            if tp.t_ns - last_t <= velocity_gap {
                 p.velocity_plots.push(tp);
                 p.velocity_after += 1;
                 if let Some(v) = fitted_velocity(&sites[radar], &p.velocity_plots, p.t_ns) {
@@ -764,11 +804,9 @@ impl Synchronizer {
                     if waiting.is_empty() && collected.is_empty() {
                         stats.references_without_partner += 1;
                     } else {
-                        if !velocity_before.is_empty() {
-                            // The reference radar's next plots, for the velocity.
-                            deadline = deadline
-                                .max(tp.t_ns + i64::from(VELOCITY_PLOTS_AFTER) * gap);
-                        }
+                        // The reference radar's next plots, for the velocity.
+                        deadline = deadline
+                            .max(tp.t_ns + i64::from(VELOCITY_PLOTS_AFTER) * velocity_gap);
                         track.pending.push(Pending {
                             t_ns: tp.t_ns,
                             reference: direct,

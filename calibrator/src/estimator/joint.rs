@@ -165,6 +165,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+use super::aircraft_effect::{AircraftEffects, SampleEffect};
 use super::{BiasEstimate, BiasEstimator, EstimatorSample};
 use crate::earth::{SiteGeometry, SurfacePoint};
 use crate::information::{solve_information_with_scale, ScaledSolution};
@@ -392,6 +393,10 @@ struct SampleInformation {
     eta: DVector<f64>,
     yy: f64,
     dof: usize,
+    /// The transponder delay's column (1 in every range row): H_βᵀW′h_d, h_dᵀW′h_d, h_dᵀW′y.
+    delay_l_ab: DVector<f64>,
+    delay_l_aa: f64,
+    delay_eta: f64,
 }
 
 fn finite(values: &[f64]) -> bool {
@@ -538,6 +543,10 @@ fn sample_information(
     let lambda = hb.transpose() * &wb;
     let eta = hb.transpose() * &wy;
     let yy = y.dot(&wy);
+    let wd = DVector::from_fn(rows, |r, _| (0..m).map(|i| w_prime[(r, 2 * i)]).sum::<f64>());
+    let delay_l_ab = hb.transpose() * &wd;
+    let delay_l_aa = (0..m).map(|i| wd[2 * i]).sum::<f64>();
+    let delay_eta = wd.dot(&y);
     if !(finite(lambda.as_slice()) && finite(eta.as_slice()) && yy.is_finite()) {
         return Err(Skip::NonFinite);
     }
@@ -550,6 +559,9 @@ fn sample_information(
         eta,
         yy,
         dof: rows - d,
+        delay_l_ab,
+        delay_l_aa,
+        delay_eta,
     })
 }
 
@@ -753,6 +765,13 @@ pub struct JointEstimator {
     /// The full least-squares fit at the last refresh (the residual gate's biases).
     reference: Vec<f64>,
     skips: JointSkips,
+    /// σ_d of the per-aircraft transponder delay, metres (0: not modelled;
+    /// [`super::aircraft_effect`]). `lambda` and `eta` are then the effective Λ and η, the
+    /// delays eliminated.
+    #[serde(default)]
+    transponder_delay_sigma_m: f64,
+    #[serde(default)]
+    effects: AircraftEffects,
 }
 
 impl JointEstimator {
@@ -782,7 +801,31 @@ impl JointEstimator {
             held: vec![None; p],
             reference: vec![0.0; p],
             skips: JointSkips::default(),
+            transponder_delay_sigma_m: 0.0,
+            effects: AircraftEffects::new(),
         }
+    }
+
+    /// Models each aircraft's transponder delay as a random effect with σ `sigma_m`
+    /// ([`super::aircraft_effect`]); 0 (the default of [`Self::new`]) does not. Samples
+    /// without [`EstimatorSample::aircraft`] are taken as the only sample of their aircraft.
+    pub fn with_transponder_delay(mut self, sigma_m: f64) -> Self {
+        self.set_transponder_delay(sigma_m);
+        self
+    }
+
+    /// As [`Self::with_transponder_delay`], after a restore (applies to the samples to come).
+    pub fn set_transponder_delay(&mut self, sigma_m: f64) {
+        self.transponder_delay_sigma_m = if sigma_m.is_finite() && sigma_m > 0.0 {
+            sigma_m
+        } else {
+            0.0
+        };
+    }
+
+    /// Aircraft whose transponder delay is currently modelled.
+    pub fn aircraft_tracked(&self) -> usize {
+        self.effects.len()
     }
 
     /// Takes the thresholds of a (possibly changed) configuration after a restore; the layout
@@ -809,6 +852,7 @@ impl JointEstimator {
             && self.samples.len() == radars
             && self.held.len() == p
             && self.reference.len() == p
+            && self.effects.is_consistent(p)
             && [&self.previous, &self.current]
                 .iter()
                 .all(|b| b.lambda.len() == p * p && b.eta.len() == p)
@@ -1055,6 +1099,7 @@ impl BiasEstimator for JointEstimator {
         if decay != 1.0 {
             self.lambda.iter_mut().for_each(|v| *v *= decay);
             self.eta.iter_mut().for_each(|v| *v *= decay);
+            self.effects.decay(decay);
         }
         if self.current.samples >= self.block_samples {
             let p = parameter_count(self.n);
@@ -1073,6 +1118,29 @@ impl BiasEstimator for JointEstimator {
         block.yy += info.yy;
         block.dof += info.dof as f64;
         block.samples += 1;
+        if self.transponder_delay_sigma_m > 0.0 {
+            let effect = SampleEffect {
+                columns: &info.columns,
+                l_ab: info.delay_l_ab.as_slice(),
+                l_aa: info.delay_l_aa,
+                eta_a: info.delay_eta,
+            };
+            // Without an aircraft the sample is its own aircraft (a key no aircraft has).
+            let key = sample.aircraft.unwrap_or(u64::MAX - self.samples_total);
+            let prior_inv = self.transponder_delay_sigma_m.powi(-2);
+            self.effects.fold(
+                &mut self.lambda,
+                &mut self.eta,
+                p,
+                key,
+                sample.t_ns,
+                &effect,
+                prior_inv,
+            );
+            if sample.aircraft.is_none() {
+                self.effects.forget(key);
+            }
+        }
         for o in &sample.observations {
             self.samples[o.radar_index] += 1;
         }
@@ -1080,6 +1148,7 @@ impl BiasEstimator for JointEstimator {
         let k = self.samples_total;
         if k.is_power_of_two() || k.is_multiple_of(HOLD_REFRESH) {
             self.refresh();
+            self.effects.purge(sample.t_ns);
         }
     }
 

@@ -34,6 +34,7 @@
 //! height gradients, [`EstimatorSample::velocity_mps`], [`EstimatorSample::height`])
 //! are ignored by them.
 
+pub mod aircraft_effect;
 mod joint;
 mod running_mean;
 mod weighted;
@@ -42,7 +43,7 @@ pub use joint::{
     chi2_quantile_wilson_hilferty, height_gradients, parameter_count, solve_joint_information,
     AtmosphereEstimate, AtmosphereParameter, Consistency, JointEstimate, JointEstimator,
     JointLayout, JointParameter, JointParameterKind, JointSkips, JointState, ATMOSPHERE_PARAMETERS,
-    PARAMETERS_PER_RADAR, UNOBSERVABLE_ATMOSPHERE_SIGMA, UNOBSERVABLE_SIGMA,
+    PARAMETERS_PER_RADAR, UNOBSERVABLE_ATMOSPHERE_SIGMA, UNOBSERVABLE_SIGMA, HOLD_REFRESH,
 };
 pub use running_mean::RunningMeanEstimator;
 pub use weighted::WeightedEstimator;
@@ -108,6 +109,9 @@ pub struct EstimatorSample {
     /// The height prior; `None` keeps the height at Q's (joint only).
     #[serde(default)]
     pub height: Option<HeightPrior>,
+    /// The aircraft (a stable key per aircraft), for its transponder delay (joint only).
+    #[serde(default)]
+    pub aircraft: Option<u64>,
 }
 
 /// One estimator's view of one radar.
