@@ -794,6 +794,25 @@ impl Calibrator {
                 sigma_m: jc.height_sigma_at_m(s.altitude_m),
                 per_kelvin_m,
             }),
+            velocity_covariance: s
+                .velocity_covariance_enu
+                .zip(s.members.first())
+                .and_then(|(c, m)| {
+                    // The reference radar's east-north axes seen in Q's tangent frame.
+                    let r = self.geometry.get(m.radar_index)?.frame.rotation();
+                    let a = |i: usize, j: usize| along(&qj.axes[i], &r[j]);
+                    let (a00, a01, a10, a11) = (a(0, 0), a(0, 1), a(1, 0), a(1, 1));
+                    let (cee, cen, cnn) = (c[0], c[1], c[2]);
+                    // A Σ Aᵀ.
+                    let row = |x0: f64, x1: f64, y0: f64, y1: f64| {
+                        x0 * (cee * y0 + cen * y1) + x1 * (cen * y0 + cnn * y1)
+                    };
+                    Some([
+                        row(a00, a01, a00, a01),
+                        row(a00, a01, a10, a11),
+                        row(a10, a11, a10, a11),
+                    ])
+                }),
             aircraft: Some(aircraft_id(s.key)),
         };
         (sample, linearised_m)

@@ -125,6 +125,10 @@ pub struct Sample {
     /// The aircraft's velocity, ECEF, m/s (module documentation); `None` without a plot pair.
     #[serde(default)]
     pub velocity_ecef_mps: Option<[f64; 3]>,
+    /// The velocity's noise covariance in the reference radar's horizontal east-north frame,
+    /// (ee, en, nn), m²/s² (from the plots' σ; the joint estimator removes its dilution).
+    #[serde(default)]
+    pub velocity_covariance_enu: Option<[f64; 3]>,
 }
 
 /// One plot of an aircraft as a radar's track history keeps it.
@@ -297,6 +301,8 @@ struct Pending {
     /// before the reference plot, replaced by the centred fit once a plot after it came.
     #[serde(default)]
     velocity_ecef_mps: Option<[f64; 3]>,
+    #[serde(default)]
+    velocity_covariance_enu: Option<[f64; 3]>,
     /// The reference radar's plots around the reference plot the velocity is fitted to
     /// (module documentation): those before it, then those after it as they come.
     #[serde(default)]
@@ -319,10 +325,15 @@ impl Pending {
 /// The least-squares slope of `plots` (the reference radar's, in its frame) in ECEF, m/s;
 /// `None` with fewer than two plots. Centred when there are plots on both sides of the
 /// sample; one-sided (more noise, a lag in a turn) only when the track has none on one side.
-fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot], t_ns: i64) -> Option<[f64; 3]> {
+///
+/// Also the slope's noise covariance in the radar's horizontal (ee, en, nn), from each plot's
+/// σ: Σ_v = Σᵢ (tᵢ − t̄)² Σᵢ / (Σᵢ (tᵢ − t̄)²)², Σᵢ the plot's horizontal covariance (ground
+/// range σ_ρ·ρ/g, cross range g·σ_θ).
+fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<([f64; 3], [f64; 3])> {
     if plots.len() < 2 {
         return None;
     }
+    let t_ns = plots[0].t_ns;
     let n = plots.len() as f64;
     let tm = plots.iter().map(|p| (p.t_ns - t_ns) as f64 * 1e-9).sum::<f64>() / n;
     let mut sxx = 0.0;
@@ -343,6 +354,20 @@ fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot], t_ns: i64) -> Optio
     if !(sxx > 0.0) {
         return None;
     }
+    let mut cov = [0.0; 3];
+    for p in plots {
+        let dt = (p.t_ns - t_ns) as f64 * 1e-9 - tm;
+        let (e, nn) = (p.enu_m[0], p.enu_m[1]);
+        let g = e.hypot(nn).max(1.0);
+        let s_along = site.sigma_range_m * p.slant_range_m.max(g) / g;
+        let s_cross = g * site.sigma_azimuth_rad;
+        let (ue, un) = (e / g, nn / g);
+        let (a2, c2) = (s_along * s_along, s_cross * s_cross);
+        let w = dt * dt / (sxx * sxx);
+        cov[0] += w * (a2 * ue * ue + c2 * un * un);
+        cov[1] += w * (a2 - c2) * ue * un;
+        cov[2] += w * (a2 * un * un + c2 * ue * ue);
+    }
     let r = site.frame.rotation();
     let mut v = [0.0; 3];
     for (j, row) in r.iter().enumerate() {
@@ -351,7 +376,7 @@ fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot], t_ns: i64) -> Optio
             v[k] += vj * row[k];
         }
     }
-    v.iter().all(|x| x.is_finite()).then_some(v)
+    (v.iter().chain(&cov).all(|x| x.is_finite())).then_some((v, cov))
 }
 
 /// What the synchronizer keeps of one aircraft.
@@ -710,6 +735,7 @@ impl Synchronizer {
             velocity_before.insert(0, *p);
             next_t = p.t_ns;
         }
+        let backward = backward_velocity(&sites[radar], &velocity_before);
         // This plot continues the velocity of the samples this radar is the reference of.
         for p in track.pending.iter_mut() {
             if p.reference.radar_index != radar
@@ -722,8 +748,9 @@ impl Synchronizer {
             if tp.t_ns - last_t <= velocity_gap {
                 p.velocity_plots.push(tp);
                 p.velocity_after += 1;
-                if let Some(v) = fitted_velocity(&sites[radar], &p.velocity_plots, p.t_ns) {
+                if let Some((v, c)) = fitted_velocity(&sites[radar], &p.velocity_plots) {
                     p.velocity_ecef_mps = Some(v);
+                    p.velocity_covariance_enu = Some(c);
                 }
             } else {
                 p.velocity_after = VELOCITY_PLOTS_AFTER;
@@ -815,7 +842,8 @@ impl Synchronizer {
                             collected,
                             deadline_ns: deadline,
                             // Until a plot after it comes: the backward slope.
-                            velocity_ecef_mps: backward_velocity(&sites[radar], &velocity_before),
+                            velocity_ecef_mps: backward.map(|b| b.0),
+                            velocity_covariance_enu: backward.map(|b| b.1),
                             velocity_plots: velocity_before,
                             velocity_after: 0,
                         });
@@ -843,7 +871,8 @@ impl Synchronizer {
                         deadline_ns: tp.t_ns.saturating_add(tolerance_ns),
                         // Simultaneous samples do not wait for later plots: the velocity is
                         // the backward slope.
-                        velocity_ecef_mps: backward_velocity(&sites[radar], &velocity_before),
+                        velocity_ecef_mps: backward.map(|b| b.0),
+                        velocity_covariance_enu: backward.map(|b| b.1),
                         velocity_plots: velocity_before,
                         velocity_after: VELOCITY_PLOTS_AFTER,
                     }),
@@ -970,14 +999,15 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
         altitude_m: p.altitude_m,
         members,
         velocity_ecef_mps: velocity,
+        velocity_covariance_enu: p.velocity_covariance_enu.filter(|_| velocity.is_some()),
     });
 }
 
 /// The slope of the last two of `plots` (all before the sample: no plot after it came),
 /// ECEF, m/s.
-fn backward_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<[f64; 3]> {
+fn backward_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<([f64; 3], [f64; 3])> {
     let [.., a, b] = plots else { return None };
-    fitted_velocity(site, &[*a, *b], a.t_ns + (b.t_ns - a.t_ns) / 2)
+    fitted_velocity(site, &[*a, *b])
 }
 
 /// Why a plot is not on the aircraft's track in its radar (module documentation).

@@ -82,6 +82,18 @@
 //! spread of the traffic's altitudes; with all aircraft at one level only their sum is seen
 //! and each is reported unobservable ([`JointLayout::atmosphere`] switches both off).
 
+//! # Errors in the velocity
+//! The τ columns are computed from the synchronizer's velocity v̂ = v + e, e its noise
+//! (independent of the sample's measurements, [`crate::sync`]). Independent noise does not
+//! bias η = Σ H_βᵀW′y, but it inflates Λ: E[h_τᵢᵀ W′ h_τⱼ] = (its value at v) +
+//! Σ_{r∈i, s∈j} W′_rs g_r Σ_v g_sᵀ (g_r the row's horizontal gradient), and an inflated Λ_ττ
+//! shrinks the time offsets toward zero (the regression dilution of errors in variables:
+//! 1.5 % of the offsets, 2–3 standard errors over 10 runs on scenarios/realistic.toml, with
+//! the centred four-plot velocity). The sample's Σ_v ([`EstimatorSample::velocity_covariance`])
+//! gives that excess; it is taken off (corrected least squares), which removes the
+//! dilution at the price of a σ a little optimistic by the noise in H (the bound assumes the
+//! velocity known).
+//!
 //! # Observability (what the geometry can and cannot separate)
 //! Λ is solved by [`solve_joint_information`]: its eigen-analysis is done with every
 //! parameter in units of the largest σ still worth reporting ([`UNOBSERVABLE_SIGMA`]: 1°,
@@ -324,8 +336,10 @@ impl JointParameterKind {
 #[serde(default)]
 pub struct JointLayout {
     pub range_offset: bool,
-    /// Off by default: with the offset it needs a wide spread of ranges per radar.
-    pub range_gain: bool,
+    /// On by default (real radars have gains; scenarios/realistic.toml injects 15–40 ppm,
+    /// which left off biased the range offsets by 2–4 m, 5–15 standard errors); it separates
+    /// from the offset only through the spread of each radar's ranges, and costs the range
+    /// offsets' σ about ×3 (1.05 → 2.9 m on realistic.toml without delays).
     pub time_offset: bool,
     /// The common height offset and ISA-deviation correction of the height prior.
     pub atmosphere: bool,
@@ -335,7 +349,7 @@ impl Default for JointLayout {
     fn default() -> Self {
         Self {
             range_offset: true,
-            range_gain: false,
+            range_gain: true,
             time_offset: true,
             atmosphere: true,
         }
@@ -540,7 +554,27 @@ fn sample_information(
     let w_prime = DMatrix::from_diagonal(&w) - &whp * inv * whp.transpose();
     let wb = &w_prime * &hb;
     let wy = &w_prime * &y;
-    let lambda = hb.transpose() * &wb;
+    let mut lambda = hb.transpose() * &wb;
+    if let (Some(c), Some(_)) = (sample.velocity_covariance.filter(|c| finite(c)), velocity) {
+        // Errors in the velocity (module documentation): E[h_τᵢᵀ W′ h_τⱼ] exceeds its value at
+        // the true velocity by Σ_{r∈i, s∈j} W′_rs g_r Σ_v g_sᵀ; taken off.
+        let g = |r: usize| [hp[(r, 0)], hp[(r, 1)]];
+        let quad = |a: [f64; 2], b: [f64; 2]| {
+            a[0] * (c[0] * b[0] + c[1] * b[1]) + a[1] * (c[1] * b[0] + c[2] * b[1])
+        };
+        let t = JointParameterKind::TimeOffset.slot();
+        for i in 0..m {
+            for j in 0..m {
+                let mut excess = 0.0;
+                for r in [2 * i, 2 * i + 1] {
+                    for q in [2 * j, 2 * j + 1] {
+                        excess += w_prime[(r, q)] * quad(g(r), g(q));
+                    }
+                }
+                lambda[(PARAMETERS_PER_RADAR * i + t, PARAMETERS_PER_RADAR * j + t)] -= excess;
+            }
+        }
+    }
     let eta = hb.transpose() * &wy;
     let yy = y.dot(&wy);
     let wd = DVector::from_fn(rows, |r, _| (0..m).map(|i| w_prime[(r, 2 * i)]).sum::<f64>());

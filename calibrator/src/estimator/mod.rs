@@ -109,6 +109,11 @@ pub struct EstimatorSample {
     /// The height prior; `None` keeps the height at Q's (joint only).
     #[serde(default)]
     pub height: Option<HeightPrior>,
+    /// The noise covariance of `velocity_mps` (ee, en, nn), m²/s²; the joint estimator takes
+    /// its expected contribution off the time offsets' information (joint only; module
+    /// documentation of the joint estimator, "Errors in the velocity").
+    #[serde(default)]
+    pub velocity_covariance: Option<[f64; 3]>,
     /// The aircraft (a stable key per aircraft), for its transponder delay (joint only).
     #[serde(default)]
     pub aircraft: Option<u64>,
