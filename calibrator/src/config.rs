@@ -35,7 +35,7 @@ impl EstimatorKind {
 #[serde(default)]
 pub struct JointConfig {
     /// Parameters besides the azimuth bias (range offset, time offset and the common
-    /// atmosphere corrections on, range gain off).
+    /// atmosphere corrections and the range gain on).
     pub layout: crate::estimator::JointLayout,
     /// The ISA deviation the pressure altitudes are converted under, kelvin, in [−60, 60].
     pub isa_deviation_k: f64,

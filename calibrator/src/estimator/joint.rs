@@ -340,6 +340,7 @@ pub struct JointLayout {
     /// which left off biased the range offsets by 2–4 m, 5–15 standard errors); it separates
     /// from the offset only through the spread of each radar's ranges, and costs the range
     /// offsets' σ about ×3 (1.05 → 2.9 m on realistic.toml without delays).
+    pub range_gain: bool,
     pub time_offset: bool,
     /// The common height offset and ISA-deviation correction of the height prior.
     pub atmosphere: bool,
