@@ -45,11 +45,11 @@ use boresight_geo::PlaneXy;
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
+use crate::estimator::aircraft_effect::{AircraftEffects, SampleEffect};
 use crate::estimator::{
     parameter_count, solve_joint_information, AtmosphereParameter, JointLayout, JointParameterKind,
     ATMOSPHERE_PARAMETERS, PARAMETERS_PER_RADAR,
 };
-use crate::estimator::aircraft_effect::{AircraftEffects, SampleEffect};
 use crate::information::solve_information;
 
 /// Mean earth radius of the joint bound's curvature drop, metres.
@@ -556,6 +556,8 @@ mod tests {
                 velocity_mps: None,
                 height_sigma_m: None,
                 height_per_kelvin_m: 0.0,
+                aircraft: None,
+                t_ns: 0,
             };
             let mut jr_flat = jr.clone();
             for r in &mut jr_flat {

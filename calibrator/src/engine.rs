@@ -794,10 +794,8 @@ impl Calibrator {
                 sigma_m: jc.height_sigma_at_m(s.altitude_m),
                 per_kelvin_m,
             }),
-            velocity_covariance: s
-                .velocity_covariance_enu
-                .zip(s.members.first())
-                .and_then(|(c, m)| {
+            velocity_covariance: s.velocity_covariance_enu.zip(s.members.first()).and_then(
+                |(c, m)| {
                     // The reference radar's east-north axes seen in Q's tangent frame.
                     let r = self.geometry.get(m.radar_index)?.frame.rotation();
                     let a = |i: usize, j: usize| along(&qj.axes[i], &r[j]);
@@ -812,7 +810,8 @@ impl Calibrator {
                         row(a00, a01, a10, a11),
                         row(a10, a11, a10, a11),
                     ])
-                }),
+                },
+            ),
             aircraft: Some(aircraft_id(s.key)),
         };
         (sample, linearised_m)

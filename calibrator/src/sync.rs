@@ -335,7 +335,11 @@ fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<([f64; 3]
     }
     let t_ns = plots[0].t_ns;
     let n = plots.len() as f64;
-    let tm = plots.iter().map(|p| (p.t_ns - t_ns) as f64 * 1e-9).sum::<f64>() / n;
+    let tm = plots
+        .iter()
+        .map(|p| (p.t_ns - t_ns) as f64 * 1e-9)
+        .sum::<f64>()
+        / n;
     let mut sxx = 0.0;
     let mut sxy = [0.0; 3];
     let mut mean = [0.0; 3];
@@ -744,7 +748,10 @@ impl Synchronizer {
             {
                 continue;
             }
-            let last_t = p.velocity_plots.last().map_or(p.t_ns, |l| l.t_ns.max(p.t_ns));
+            let last_t = p
+                .velocity_plots
+                .last()
+                .map_or(p.t_ns, |l| l.t_ns.max(p.t_ns));
             if tp.t_ns - last_t <= velocity_gap {
                 p.velocity_plots.push(tp);
                 p.velocity_after += 1;
@@ -832,8 +839,8 @@ impl Synchronizer {
                         stats.references_without_partner += 1;
                     } else {
                         // The reference radar's next plots, for the velocity.
-                        deadline = deadline
-                            .max(tp.t_ns + i64::from(VELOCITY_PLOTS_AFTER) * velocity_gap);
+                        deadline =
+                            deadline.max(tp.t_ns + i64::from(VELOCITY_PLOTS_AFTER) * velocity_gap);
                         track.pending.push(Pending {
                             t_ns: tp.t_ns,
                             reference: direct,
@@ -1045,8 +1052,8 @@ fn off_track(
     let ground_m = tp.enu_m[0].hypot(tp.enu_m[1]);
     let sigma = site.sigma_range_m.max(ground_m * site.sigma_azimuth_rad);
     // Prediction from two plots at f ≈ 1: (1+f)²σ² + f²σ², plus the plot's own σ².
-    let var = ((1.0 + f) * (1.0 + f) + f * f + 1.0) * sigma * sigma
-        + cfg.manoeuvre_m * cfg.manoeuvre_m;
+    let var =
+        ((1.0 + f) * (1.0 + f) + f * f + 1.0) * sigma * sigma + cfg.manoeuvre_m * cfg.manoeuvre_m;
     let limit = cfg.track_gate_sigmas * var.sqrt();
     (de.hypot(dn) > limit).then_some(TrackCheck::OffTrack)
 }

@@ -217,6 +217,8 @@ fn make_sample(
             sigma_m: noise.height_sigma_m,
             per_kelvin_m: k,
         }),
+        velocity_covariance: None,
+        aircraft: None,
     };
     let target = JointCrlbTarget {
         position: PlaneXy {
@@ -227,6 +229,8 @@ fn make_sample(
         velocity_mps: Some(ac.v),
         height_sigma_m: Some(noise.height_sigma_m),
         height_per_kelvin_m: k,
+        aircraft: None,
+        t_ns: 0,
     };
     (sample, target, crlb_radars)
 }
@@ -674,7 +678,12 @@ fn an_unmodelled_range_drift_is_detected_and_the_sigma_inflated() {
     let sites = three_sites();
     let mut t = truth();
     t.range_gain_ppm = vec![0.0; 3];
-    let layout = JointLayout::default();
+    // Without the gain: its column is the measured range, which the drift changes, so the
+    // two runs' information would differ a little and the σ by more than the scale.
+    let layout = JointLayout {
+        range_gain: false,
+        ..JointLayout::default()
+    };
     let noise = Noise {
         measurement: true,
         height_sigma_m: 100.0,

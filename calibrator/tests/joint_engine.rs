@@ -241,7 +241,10 @@ fn noise_free_plots_give_every_parameter_through_the_engine() {
         // is held to 0.5 m in tests/joint.rs).
         assert!((j.range_offset_m.value - t[1]).abs() < 1.0);
         assert!((j.time_offset_s.value - t[2]).abs() < 2e-3);
-        assert!(!j.range_gain_ppm.estimated);
+        // The gain is estimated by default; none is injected.
+        // (noise-free: 3.8 ppm against σ 41 ppm, the linearisation's second-order error)
+        let g = j.range_gain_ppm;
+        assert!(g.estimated && g.value.abs() < 0.2 * g.sigma, "{g:?}");
         // The azimuth-only model absorbs the range and time offsets.
         assert!((-e.weighted.correction_rad - t[0]).abs() > 0.005_f64.to_radians());
         // The published correction is the joint azimuth's.

@@ -578,7 +578,9 @@ fn sample_information(
     }
     let eta = hb.transpose() * &wy;
     let yy = y.dot(&wy);
-    let wd = DVector::from_fn(rows, |r, _| (0..m).map(|i| w_prime[(r, 2 * i)]).sum::<f64>());
+    let wd = DVector::from_fn(rows, |r, _| {
+        (0..m).map(|i| w_prime[(r, 2 * i)]).sum::<f64>()
+    });
     let delay_l_ab = hb.transpose() * &wd;
     let delay_l_aa = (0..m).map(|i| wd[2 * i]).sum::<f64>();
     let delay_eta = wd.dot(&y);

@@ -43,7 +43,7 @@ pub use joint::{
     chi2_quantile_wilson_hilferty, height_gradients, parameter_count, solve_joint_information,
     AtmosphereEstimate, AtmosphereParameter, Consistency, JointEstimate, JointEstimator,
     JointLayout, JointParameter, JointParameterKind, JointSkips, JointState, ATMOSPHERE_PARAMETERS,
-    PARAMETERS_PER_RADAR, UNOBSERVABLE_ATMOSPHERE_SIGMA, UNOBSERVABLE_SIGMA, HOLD_REFRESH,
+    HOLD_REFRESH, PARAMETERS_PER_RADAR, UNOBSERVABLE_ATMOSPHERE_SIGMA, UNOBSERVABLE_SIGMA,
 };
 pub use running_mean::RunningMeanEstimator;
 pub use weighted::WeightedEstimator;
