@@ -342,12 +342,15 @@ fn a_joint_run_reports_every_estimated_parameter_and_its_goals() {
         finite(j, "samples_used_per_run");
         assert!(j["model_mismatch_runs"].as_u64().is_some());
         let params = j["parameters"].as_array().unwrap();
-        // The default layout: azimuth bias, range offset, time offset (the gain is off).
+        // The default layout: azimuth bias, range offset and gain, time offset.
         let names: Vec<&str> = params
             .iter()
             .map(|p| p["parameter"].as_str().unwrap())
             .collect();
-        assert_eq!(names, ["azimuth_bias", "range_offset", "time_offset"]);
+        assert_eq!(
+            names,
+            ["azimuth_bias", "range_offset", "range_gain", "time_offset"]
+        );
         for p in params {
             assert_eq!(p["runs"], 2, "{p}");
             for key in [
