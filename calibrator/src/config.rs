@@ -35,7 +35,7 @@ impl EstimatorKind {
 #[serde(default)]
 pub struct JointConfig {
     /// Parameters besides the azimuth bias (range offset, time offset and the common
-    /// atmosphere corrections on, range gain off).
+    /// atmosphere corrections and the range gain on).
     pub layout: crate::estimator::JointLayout,
     /// The ISA deviation the pressure altitudes are converted under, kelvin, in [−60, 60].
     pub isa_deviation_k: f64,
@@ -49,6 +49,11 @@ pub struct JointConfig {
     /// the prior, growing with altitude. Both σ 0: the converted height (with the common
     /// corrections) is taken as exact.
     pub isa_deviation_sigma_k: f64,
+    /// σ of each aircraft's transponder delay, metres (≥ 0; 0: not modelled): a range error
+    /// the same in every radar and every sample of the aircraft, eliminated per aircraft
+    /// ([`crate::estimator::aircraft_effect`]). Default 25 m: ICAO's ±0.25 µs (Mode S) to
+    /// ±0.5 µs (Mode A/C) reply-delay tolerance is ±37 to ±75 m.
+    pub transponder_delay_sigma_m: f64,
     /// Samples in the χ² window (the window holds between half and all of them), ≥ 2.
     pub window_samples: u64,
     /// χ² quantile above which the window says model mismatch, in (0, 1).
@@ -63,6 +68,7 @@ impl Default for JointConfig {
             geoid_height_m: 0.0,
             height_sigma_m: 50.0,
             isa_deviation_sigma_k: 2.0,
+            transponder_delay_sigma_m: 25.0,
             window_samples: 400,
             mismatch_probability: 0.999,
         }
@@ -146,6 +152,21 @@ pub struct SyncConfig {
     /// the displacement the alignment errors cause (0.3° at 250 km ≈ 1.3 km) plus
     /// the motion since the other radar's plot.
     pub association_gate_m: f64,
+    /// A plot farther than this many σ from where the radar's last two plots of the
+    /// aircraft predict it is off the track and not used ([`crate::sync`], "Plots off the
+    /// aircraft's track"); σ² = 6 σ_plot² + `manoeuvre_m`². Default 5.
+    pub track_gate_sigmas: f64,
+    /// What a manoeuvre may move an aircraft from its straight-line prediction over a scan,
+    /// metres (default 300: 10 m/s² over 7.5 s).
+    pub manoeuvre_m: f64,
+}
+
+fn default_track_gate_sigmas() -> f64 {
+    5.0
+}
+
+fn default_manoeuvre_m() -> f64 {
+    300.0
 }
 
 impl Default for SyncConfig {
@@ -154,6 +175,8 @@ impl Default for SyncConfig {
             mode: SyncMode::Interpolate,
             max_gap_scans: 1.5,
             association_gate_m: 3000.0,
+            track_gate_sigmas: default_track_gate_sigmas(),
+            manoeuvre_m: default_manoeuvre_m(),
         }
     }
 }
@@ -302,6 +325,12 @@ impl CalibratorConfig {
         if !pos(self.sync.association_gate_m) {
             return Err(ConfigError::BadValue("sync.association_gate_m"));
         }
+        if !pos(self.sync.track_gate_sigmas) {
+            return Err(ConfigError::BadValue("sync.track_gate_sigmas"));
+        }
+        if !(self.sync.manoeuvre_m.is_finite() && self.sync.manoeuvre_m >= 0.0) {
+            return Err(ConfigError::BadValue("sync.manoeuvre_m"));
+        }
         if let SyncMode::Simultaneous { tolerance_ns } = self.sync.mode {
             if tolerance_ns < 0 {
                 return Err(ConfigError::BadValue("sync.mode.tolerance_ns"));
@@ -357,6 +386,9 @@ impl CalibratorConfig {
         }
         if !(j.isa_deviation_sigma_k.is_finite() && j.isa_deviation_sigma_k >= 0.0) {
             return Err(ConfigError::BadValue("joint.isa_deviation_sigma_k"));
+        }
+        if !(j.transponder_delay_sigma_m.is_finite() && j.transponder_delay_sigma_m >= 0.0) {
+            return Err(ConfigError::BadValue("joint.transponder_delay_sigma_m"));
         }
         if j.window_samples < 2 {
             return Err(ConfigError::BadValue("joint.window_samples"));

@@ -38,13 +38,31 @@
 //!   gaps.
 //!
 //! Each sample also carries the aircraft's **velocity** (for the joint estimator's
-//! time offsets), in ECEF: the slope of the reference radar's two plots of the aircraft
-//! *before* the reference plot (each gap within the maximum), so that its noise is
-//! independent of the sample's measurements. The slope of the plots the sample is made of
-//! would correlate the time-offset column with the measurement noise and bias the time
-//! offsets by ≈ σ_ρ²/(Δt v_r²) (20 ms for 70 m over a 10 s scan at 150 m/s radial speed);
-//! independent noise only dilutes them, by var(v noise)/var(v_r) < 1 %. The velocity is
-//! that of a scan and a half earlier: exact for straight flight.
+//! time offsets), in ECEF: the least-squares slope of the reference radar's plots of the
+//! aircraft around the reference plot, **without the reference plot itself**: up to two
+//! before it and up to two after it (each consecutive gap within the maximum plus a scan:
+//! a missed detection does not hurt a straight-line fit as it hurts an interpolation; one
+//! side only when the track has no plot on the other), so that its noise is independent of the sample's
+//! measurements. The slope of the plots the sample is made of would correlate the
+//! time-offset column with the measurement noise and bias the time offsets by
+//! ≈ σ_ρ²/(Δt v_r²) (20 ms for 70 m over a 10 s scan at 150 m/s radial speed); independent
+//! noise only dilutes them, by var(v noise)/var(v) — and that is not small: a backward
+//! difference of two plots at 100 km has a cross-range velocity noise of √2·140 m/4.5 s =
+//! 44 m/s, which diluted the time offsets by 3–9 % (3–7 σ, measured on
+//! scenarios/realistic.toml with only the time offsets on). The centred four-plot slope has
+//! a twentieth of that variance (σ²/(10T²) against 2σ²/T²) and is the velocity *at* the
+//! reference time (a turn's lag cancels to first order). The sample therefore waits for the
+//! reference radar's next two plots too (at most two maximum gaps).
+//!
+//! # Plots off the aircraft's track
+//! A radar's plot that is not where the radar's own last two plots of the aircraft put it
+//! (linear prediction; horizontal distance beyond [`SyncConfig::track_gate_sigmas`] times
+//! √(6 σ² + σ_m²), σ the larger of σ_ρ and r·σ_θ and σ_m = [`SyncConfig::manoeuvre_m`]) is
+//! not used (counted `plots_off_track`): a reflection carries the aircraft's Mode S address
+//! and Mode 3/A from 5–60° away, and a velocity or an interpolation through it is off by
+//! kilometres. Two such plots in a row (from different scans) restart the radar's history
+//! of the aircraft (a real jump). A second plot of one radar within half a scan of its last
+//! one is not used either (`plots_same_scan`): a radar sees an aircraft once per scan.
 //!
 //! [`SyncMode::Simultaneous`] instead takes plots measured within a tolerance of
 //! each other as they are, for scenarios whose radars see each aircraft at the same
@@ -107,23 +125,10 @@ pub struct Sample {
     /// The aircraft's velocity, ECEF, m/s (module documentation); `None` without a plot pair.
     #[serde(default)]
     pub velocity_ecef_mps: Option<[f64; 3]>,
-}
-
-/// A pair's velocity, ECEF, m/s; `None` unless `a` is before `b`.
-fn pair_velocity(site: &SiteGeometry, a: &TrackPlot, b: &TrackPlot) -> Option<[f64; 3]> {
-    let dt = (b.t_ns - a.t_ns) as f64 * 1e-9;
-    if !(dt > 0.0) {
-        return None;
-    }
-    let r = site.frame.rotation();
-    let mut v = [0.0; 3];
-    for (j, row) in r.iter().enumerate() {
-        let vj = (b.enu_m[j] - a.enu_m[j]) / dt;
-        for k in 0..3 {
-            v[k] += vj * row[k];
-        }
-    }
-    v.iter().all(|x| x.is_finite()).then_some(v)
+    /// The velocity's noise covariance in the reference radar's horizontal east-north frame,
+    /// (ee, en, nn), m²/s² (from the plots' σ; the joint estimator removes its dilution).
+    #[serde(default)]
+    pub velocity_covariance_enu: Option<[f64; 3]>,
 }
 
 /// One plot of an aircraft as a radar's track history keeps it.
@@ -171,6 +176,40 @@ impl TrackPlot {
     fn ecef(&self, site: &SiteGeometry) -> Ecef {
         site.frame.ecef_from_enu(&self.enu())
     }
+}
+
+/// The distance from `pos` to the nearest of the positions the aircraft's radars' last
+/// plots (linearly extrapolated, within their maximum gap) predict at `t_ns`; ∞ if none.
+fn gate_distance_m(
+    sites: &[SiteGeometry],
+    cfg: &SyncConfig,
+    track: &AircraftTrack,
+    pos: &Ecef,
+    t: i64,
+) -> f64 {
+    let mut best = f64::INFINITY;
+    for (q, plots) in track.per_radar.iter().enumerate() {
+        let (Some(last), Some(site)) = (plots.back(), sites.get(q)) else {
+            continue;
+        };
+        if t - last.t_ns > max_gap_ns(site, cfg) {
+            continue;
+        }
+        let mut enu = last.enu_m;
+        if plots.len() >= 2 && last.t_ns > plots[0].t_ns {
+            let f = (t - last.t_ns) as f64 / (last.t_ns - plots[0].t_ns) as f64;
+            for (k, v) in enu.iter_mut().enumerate() {
+                *v += f * (last.enu_m[k] - plots[0].enu_m[k]);
+            }
+        }
+        let predicted = site.frame.ecef_from_enu(&Enu {
+            east_m: enu[0],
+            north_m: enu[1],
+            up_m: enu[2],
+        });
+        best = best.min(predicted.distance_m(pos));
+    }
+    best
 }
 
 /// A radar's measurement brought to another time.
@@ -234,6 +273,19 @@ pub struct SyncStats {
     pub samples_three_radars: u64,
     /// Aircraft forgotten after a long silence.
     pub aircraft_purged: u64,
+    /// Plots off the aircraft's track in that radar (module documentation): not used.
+    #[serde(default)]
+    pub plots_off_track: u64,
+    /// A radar's second plot of an aircraft within half a scan: not used.
+    #[serde(default)]
+    pub plots_same_scan: u64,
+    /// A Mode 3/A code (without Mode S) seen far from the recent aircraft of that code: two
+    /// aircraft share it; not used.
+    #[serde(default)]
+    pub plots_code_conflict: u64,
+    /// Samples without a velocity (no plot of the reference radar on one side in time).
+    #[serde(default)]
+    pub samples_without_velocity: u64,
 }
 
 /// A reference plot waiting for the other radars' next plots.
@@ -245,9 +297,90 @@ struct Pending {
     waiting: Vec<usize>,
     collected: Vec<SampleMeasurement>,
     deadline_ns: i64,
-    /// The reference radar's velocity of the aircraft before the reference plot, ECEF.
+    /// The velocity of the aircraft, ECEF: the backward slope of the reference radar's plots
+    /// before the reference plot, replaced by the centred fit once a plot after it came.
     #[serde(default)]
     velocity_ecef_mps: Option<[f64; 3]>,
+    #[serde(default)]
+    velocity_covariance_enu: Option<[f64; 3]>,
+    /// The reference radar's plots around the reference plot the velocity is fitted to
+    /// (module documentation): those before it, then those after it as they come.
+    #[serde(default)]
+    velocity_plots: Vec<TrackPlot>,
+    /// How many of `velocity_plots` are after the reference plot.
+    #[serde(default)]
+    velocity_after: u8,
+}
+
+/// Plots of the reference radar after the reference plot its velocity waits for.
+const VELOCITY_PLOTS_AFTER: u8 = 2;
+
+impl Pending {
+    /// Waiting neither for another radar nor for the reference radar's next plots.
+    fn complete(&self) -> bool {
+        self.waiting.is_empty() && self.velocity_after >= VELOCITY_PLOTS_AFTER
+    }
+}
+
+/// The least-squares slope of `plots` (the reference radar's, in its frame) in ECEF, m/s;
+/// `None` with fewer than two plots. Centred when there are plots on both sides of the
+/// sample; one-sided (more noise, a lag in a turn) only when the track has none on one side.
+///
+/// Also the slope's noise covariance in the radar's horizontal (ee, en, nn), from each plot's
+/// σ: Σ_v = Σᵢ (tᵢ − t̄)² Σᵢ / (Σᵢ (tᵢ − t̄)²)², Σᵢ the plot's horizontal covariance (ground
+/// range σ_ρ·ρ/g, cross range g·σ_θ).
+fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<([f64; 3], [f64; 3])> {
+    if plots.len() < 2 {
+        return None;
+    }
+    let t_ns = plots[0].t_ns;
+    let n = plots.len() as f64;
+    let tm = plots
+        .iter()
+        .map(|p| (p.t_ns - t_ns) as f64 * 1e-9)
+        .sum::<f64>()
+        / n;
+    let mut sxx = 0.0;
+    let mut sxy = [0.0; 3];
+    let mut mean = [0.0; 3];
+    for p in plots {
+        for (m, e) in mean.iter_mut().zip(p.enu_m) {
+            *m += e / n;
+        }
+    }
+    for p in plots {
+        let dt = (p.t_ns - t_ns) as f64 * 1e-9 - tm;
+        sxx += dt * dt;
+        for j in 0..3 {
+            sxy[j] += dt * (p.enu_m[j] - mean[j]);
+        }
+    }
+    if !(sxx > 0.0) {
+        return None;
+    }
+    let mut cov = [0.0; 3];
+    for p in plots {
+        let dt = (p.t_ns - t_ns) as f64 * 1e-9 - tm;
+        let (e, nn) = (p.enu_m[0], p.enu_m[1]);
+        let g = e.hypot(nn).max(1.0);
+        let s_along = site.sigma_range_m * p.slant_range_m.max(g) / g;
+        let s_cross = g * site.sigma_azimuth_rad;
+        let (ue, un) = (e / g, nn / g);
+        let (a2, c2) = (s_along * s_along, s_cross * s_cross);
+        let w = dt * dt / (sxx * sxx);
+        cov[0] += w * (a2 * ue * ue + c2 * un * un);
+        cov[1] += w * (a2 - c2) * ue * un;
+        cov[2] += w * (a2 * un * un + c2 * ue * ue);
+    }
+    let r = site.frame.rotation();
+    let mut v = [0.0; 3];
+    for (j, row) in r.iter().enumerate() {
+        let vj = sxy[j] / sxx;
+        for k in 0..3 {
+            v[k] += vj * row[k];
+        }
+    }
+    (v.iter().chain(&cov).all(|x| x.is_finite())).then_some((v, cov))
 }
 
 /// What the synchronizer keeps of one aircraft.
@@ -259,6 +392,9 @@ struct AircraftTrack {
     last_seen_ns: i64,
     /// Reference points of used samples (t, ECEF), oldest first: the track history M1 predicts from.
     references: VecDeque<(i64, [f64; 3])>,
+    /// Per radar index, plots in a row found off the track (module documentation).
+    #[serde(default)]
+    off_track: Vec<u8>,
 }
 
 impl AircraftTrack {
@@ -268,6 +404,7 @@ impl AircraftTrack {
             pending: Vec::new(),
             last_seen_ns: 0,
             references: VecDeque::new(),
+            off_track: vec![0; radars],
         }
     }
 }
@@ -469,12 +606,33 @@ impl Synchronizer {
             return Some(AircraftKey::ModeS(plot.mode_s_address));
         }
         if let Some(code) = code {
+            // A code is not unique (reused, or set wrong): it names the aircraft only where
+            // that aircraft is (within the association gate of its prediction).
+            let near = |key: AircraftKey| {
+                self.aircraft.get(&key).is_some_and(|track| {
+                    gate_distance_m(sites, cfg, track, &tp.ecef(&sites[radar]), tp.t_ns)
+                        <= cfg.association_gate_m
+                })
+            };
             if let Some(&addr) = self.mode3a_alias.get(&code) {
-                if self.aircraft.contains_key(&AircraftKey::ModeS(addr)) {
+                if near(AircraftKey::ModeS(addr)) {
                     return Some(AircraftKey::ModeS(addr));
                 }
             }
-            return Some(AircraftKey::Mode3A(code));
+            let key = AircraftKey::Mode3A(code);
+            let recent = self.aircraft.get(&key).is_some_and(|track| {
+                track.per_radar.iter().enumerate().any(|(q, plots)| {
+                    plots
+                        .back()
+                        .is_some_and(|l| tp.t_ns - l.t_ns <= max_gap_ns(&sites[q], cfg))
+                })
+            });
+            if recent && !near(key) {
+                // Two aircraft with one code: neither is used while both are seen.
+                self.stats.plots_code_conflict += 1;
+                return None;
+            }
+            return Some(key);
         }
         let track_number = plot
             .has(PlotFlags::TRACK_NUMBER_VALID)
@@ -500,27 +658,7 @@ impl Synchronizer {
             {
                 continue;
             }
-            let mut best = f64::INFINITY;
-            for (q, plots) in track.per_radar.iter().enumerate() {
-                let Some(last) = plots.back() else { continue };
-                if t - last.t_ns > max_gap_ns(&sites[q], cfg) {
-                    continue;
-                }
-                let mut enu = last.enu_m;
-                if plots.len() >= 2 && last.t_ns > plots[0].t_ns {
-                    let f = (t - last.t_ns) as f64 / (last.t_ns - plots[0].t_ns) as f64;
-                    for (k, v) in enu.iter_mut().enumerate() {
-                        *v += f * (last.enu_m[k] - plots[0].enu_m[k]);
-                    }
-                }
-                let predicted = sites[q].frame.ecef_from_enu(&Enu {
-                    east_m: enu[0],
-                    north_m: enu[1],
-                    up_m: enu[2],
-                });
-                best = best.min(predicted.distance_m(&pos));
-            }
-            if best <= cfg.association_gate_m {
+            if gate_distance_m(sites, cfg, track, &pos, t) <= cfg.association_gate_m {
                 inside.push(key);
             }
         }
@@ -565,16 +703,66 @@ impl Synchronizer {
         };
         let stats = &mut self.stats;
         let gap = max_gap_ns(&sites[radar], cfg);
-        // The radar's two plots before this one: the velocity, should this plot be a reference.
-        let history = &track.per_radar[radar];
-        let velocity_before = match (history.len() >= 2)
-            .then(|| (history[history.len() - 2], history[history.len() - 1]))
-        {
-            Some((a, b)) if b.t_ns - a.t_ns <= gap && tp.t_ns - b.t_ns <= gap => {
-                pair_velocity(&sites[radar], &a, &b)
+        // The velocity's plots may be a missed detection apart (a straight-line fit is not
+        // hurt by it as an interpolation is).
+        let velocity_gap = gap + (sites[radar].scan_period_s * 1e9).round() as i64;
+        if track.off_track.len() != n {
+            track.off_track = vec![0; n];
+        }
+        match off_track(&sites[radar], cfg, &track.per_radar[radar], &tp) {
+            Some(TrackCheck::SameScan) => {
+                stats.plots_same_scan += 1;
+                return;
             }
-            _ => None,
-        };
+            Some(TrackCheck::OffTrack) if track.off_track[radar] == 0 => {
+                stats.plots_off_track += 1;
+                track.off_track[radar] = 1;
+                return;
+            }
+            // The second in a row: the aircraft is there; its history restarts.
+            Some(TrackCheck::OffTrack) => {
+                stats.plots_off_track += 1;
+                track.per_radar[radar].clear();
+                track.off_track[radar] = 0;
+            }
+            None => track.off_track[radar] = 0,
+        }
+        // The radar's plots before this one (chained within the gap): the velocity's, should
+        // this plot be a reference.
+        let history = &track.per_radar[radar];
+        let mut velocity_before: Vec<TrackPlot> = Vec::with_capacity(PLOTS_KEPT);
+        let mut next_t = tp.t_ns;
+        for p in history.iter().rev() {
+            if next_t - p.t_ns > velocity_gap || p.t_ns >= next_t {
+                break;
+            }
+            velocity_before.insert(0, *p);
+            next_t = p.t_ns;
+        }
+        let backward = backward_velocity(&sites[radar], &velocity_before);
+        // This plot continues the velocity of the samples this radar is the reference of.
+        for p in track.pending.iter_mut() {
+            if p.reference.radar_index != radar
+                || p.velocity_after >= VELOCITY_PLOTS_AFTER
+                || tp.t_ns <= p.t_ns
+            {
+                continue;
+            }
+            let last_t = p
+                .velocity_plots
+                .last()
+                .map_or(p.t_ns, |l| l.t_ns.max(p.t_ns));
+            if tp.t_ns - last_t <= velocity_gap {
+                p.velocity_plots.push(tp);
+                p.velocity_after += 1;
+                if let Some((v, c)) = fitted_velocity(&sites[radar], &p.velocity_plots) {
+                    p.velocity_ecef_mps = Some(v);
+                    p.velocity_covariance_enu = Some(c);
+                }
+            } else {
+                p.velocity_after = VELOCITY_PLOTS_AFTER;
+            }
+        }
         match cfg.mode {
             SyncMode::Interpolate => {
                 let prev = track.per_radar[radar].back().copied();
@@ -650,6 +838,9 @@ impl Synchronizer {
                     if waiting.is_empty() && collected.is_empty() {
                         stats.references_without_partner += 1;
                     } else {
+                        // The reference radar's next plots, for the velocity.
+                        deadline =
+                            deadline.max(tp.t_ns + i64::from(VELOCITY_PLOTS_AFTER) * velocity_gap);
                         track.pending.push(Pending {
                             t_ns: tp.t_ns,
                             reference: direct,
@@ -657,7 +848,11 @@ impl Synchronizer {
                             waiting,
                             collected,
                             deadline_ns: deadline,
-                            velocity_ecef_mps: velocity_before,
+                            // Until a plot after it comes: the backward slope.
+                            velocity_ecef_mps: backward.map(|b| b.0),
+                            velocity_covariance_enu: backward.map(|b| b.1),
+                            velocity_plots: velocity_before,
+                            velocity_after: 0,
                         });
                     }
                 }
@@ -681,7 +876,12 @@ impl Synchronizer {
                         waiting: (0..n).filter(|&r| r != radar).collect(),
                         collected: Vec::new(),
                         deadline_ns: tp.t_ns.saturating_add(tolerance_ns),
-                        velocity_ecef_mps: velocity_before,
+                        // Simultaneous samples do not wait for later plots: the velocity is
+                        // the backward slope.
+                        velocity_ecef_mps: backward.map(|b| b.0),
+                        velocity_covariance_enu: backward.map(|b| b.1),
+                        velocity_plots: velocity_before,
+                        velocity_after: VELOCITY_PLOTS_AFTER,
                     }),
                 }
                 push_plot(&mut track.per_radar[radar], tp);
@@ -690,7 +890,7 @@ impl Synchronizer {
         // Samples that have heard from every radar they waited for.
         let (ready, still): (Vec<Pending>, Vec<Pending>) = std::mem::take(&mut track.pending)
             .into_iter()
-            .partition(|p| p.waiting.is_empty());
+            .partition(Pending::complete);
         track.pending = still;
         for p in ready {
             finish(stats, key, p, out);
@@ -783,6 +983,10 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
         stats.references_without_partner += 1;
         return;
     }
+    let velocity = p.velocity_ecef_mps;
+    if velocity.is_none() {
+        stats.samples_without_velocity += 1;
+    }
     p.collected.sort_by(|a, b| {
         a.gap_s
             .total_cmp(&b.gap_s)
@@ -801,8 +1005,57 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
         key,
         altitude_m: p.altitude_m,
         members,
-        velocity_ecef_mps: p.velocity_ecef_mps,
+        velocity_ecef_mps: velocity,
+        velocity_covariance_enu: p.velocity_covariance_enu.filter(|_| velocity.is_some()),
     });
+}
+
+/// The slope of the last two of `plots` (all before the sample: no plot after it came),
+/// ECEF, m/s.
+fn backward_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<([f64; 3], [f64; 3])> {
+    let [.., a, b] = plots else { return None };
+    fitted_velocity(site, &[*a, *b])
+}
+
+/// Why a plot is not on the aircraft's track in its radar (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TrackCheck {
+    SameScan,
+    OffTrack,
+}
+
+/// Checks `tp` against the radar's last plots of the aircraft; `None`: on the track (or no
+/// track to check against).
+fn off_track(
+    site: &SiteGeometry,
+    cfg: &SyncConfig,
+    history: &VecDeque<TrackPlot>,
+    tp: &TrackPlot,
+) -> Option<TrackCheck> {
+    let last = history.back()?;
+    let half_scan = (0.5 * site.scan_period_s * 1e9) as i64;
+    if tp.t_ns - last.t_ns < half_scan {
+        return Some(TrackCheck::SameScan);
+    }
+    let gap = max_gap_ns(site, cfg);
+    let n = history.len();
+    if n < 2 {
+        return None;
+    }
+    let (a, b) = (history[n - 2], history[n - 1]);
+    if !(b.t_ns > a.t_ns && b.t_ns - a.t_ns <= gap && tp.t_ns - b.t_ns <= gap) {
+        return None;
+    }
+    let f = (tp.t_ns - b.t_ns) as f64 / (b.t_ns - a.t_ns) as f64;
+    let de = b.enu_m[0] + f * (b.enu_m[0] - a.enu_m[0]) - tp.enu_m[0];
+    let dn = b.enu_m[1] + f * (b.enu_m[1] - a.enu_m[1]) - tp.enu_m[1];
+    let ground_m = tp.enu_m[0].hypot(tp.enu_m[1]);
+    let sigma = site.sigma_range_m.max(ground_m * site.sigma_azimuth_rad);
+    // Prediction from two plots at f ≈ 1: (1+f)²σ² + f²σ², plus the plot's own σ².
+    let var =
+        ((1.0 + f) * (1.0 + f) + f * f + 1.0) * sigma * sigma + cfg.manoeuvre_m * cfg.manoeuvre_m;
+    let limit = cfg.track_gate_sigmas * var.sqrt();
+    (de.hypot(dn) > limit).then_some(TrackCheck::OffTrack)
 }
 
 /// Serialises a map whose keys are not strings (JSON object keys must be) as a

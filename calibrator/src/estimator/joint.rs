@@ -82,6 +82,18 @@
 //! spread of the traffic's altitudes; with all aircraft at one level only their sum is seen
 //! and each is reported unobservable ([`JointLayout::atmosphere`] switches both off).
 
+//! # Errors in the velocity
+//! The τ columns are computed from the synchronizer's velocity v̂ = v + e, e its noise
+//! (independent of the sample's measurements, [`crate::sync`]). Independent noise does not
+//! bias η = Σ H_βᵀW′y, but it inflates Λ: E[h_τᵢᵀ W′ h_τⱼ] = (its value at v) +
+//! Σ_{r∈i, s∈j} W′_rs g_r Σ_v g_sᵀ (g_r the row's horizontal gradient), and an inflated Λ_ττ
+//! shrinks the time offsets toward zero (the regression dilution of errors in variables:
+//! 1.5 % of the offsets, 2–3 standard errors over 10 runs on scenarios/realistic.toml, with
+//! the centred four-plot velocity). The sample's Σ_v ([`EstimatorSample::velocity_covariance`])
+//! gives that excess; it is taken off (corrected least squares), which removes the
+//! dilution at the price of a σ a little optimistic by the noise in H (the bound assumes the
+//! velocity known).
+//!
 //! # Observability (what the geometry can and cannot separate)
 //! Λ is solved by [`solve_joint_information`]: its eigen-analysis is done with every
 //! parameter in units of the largest σ still worth reporting ([`UNOBSERVABLE_SIGMA`]: 1°,
@@ -165,6 +177,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+use super::aircraft_effect::{AircraftEffects, SampleEffect};
 use super::{BiasEstimate, BiasEstimator, EstimatorSample};
 use crate::earth::{SiteGeometry, SurfacePoint};
 use crate::information::{solve_information_with_scale, ScaledSolution};
@@ -323,7 +336,10 @@ impl JointParameterKind {
 #[serde(default)]
 pub struct JointLayout {
     pub range_offset: bool,
-    /// Off by default: with the offset it needs a wide spread of ranges per radar.
+    /// On by default (real radars have gains; scenarios/realistic.toml injects 15–40 ppm,
+    /// which left off biased the range offsets by 2–4 m, 5–15 standard errors); it separates
+    /// from the offset only through the spread of each radar's ranges, and costs the range
+    /// offsets' σ about ×3 (1.05 → 2.9 m on realistic.toml without delays).
     pub range_gain: bool,
     pub time_offset: bool,
     /// The common height offset and ISA-deviation correction of the height prior.
@@ -334,7 +350,7 @@ impl Default for JointLayout {
     fn default() -> Self {
         Self {
             range_offset: true,
-            range_gain: false,
+            range_gain: true,
             time_offset: true,
             atmosphere: true,
         }
@@ -392,6 +408,10 @@ struct SampleInformation {
     eta: DVector<f64>,
     yy: f64,
     dof: usize,
+    /// The transponder delay's column (1 in every range row): H_βᵀW′h_d, h_dᵀW′h_d, h_dᵀW′y.
+    delay_l_ab: DVector<f64>,
+    delay_l_aa: f64,
+    delay_eta: f64,
 }
 
 fn finite(values: &[f64]) -> bool {
@@ -535,9 +555,35 @@ fn sample_information(
     let w_prime = DMatrix::from_diagonal(&w) - &whp * inv * whp.transpose();
     let wb = &w_prime * &hb;
     let wy = &w_prime * &y;
-    let lambda = hb.transpose() * &wb;
+    let mut lambda = hb.transpose() * &wb;
+    if let (Some(c), Some(_)) = (sample.velocity_covariance.filter(|c| finite(c)), velocity) {
+        // Errors in the velocity (module documentation): E[h_τᵢᵀ W′ h_τⱼ] exceeds its value at
+        // the true velocity by Σ_{r∈i, s∈j} W′_rs g_r Σ_v g_sᵀ; taken off.
+        let g = |r: usize| [hp[(r, 0)], hp[(r, 1)]];
+        let quad = |a: [f64; 2], b: [f64; 2]| {
+            a[0] * (c[0] * b[0] + c[1] * b[1]) + a[1] * (c[1] * b[0] + c[2] * b[1])
+        };
+        let t = JointParameterKind::TimeOffset.slot();
+        for i in 0..m {
+            for j in 0..m {
+                let mut excess = 0.0;
+                for r in [2 * i, 2 * i + 1] {
+                    for q in [2 * j, 2 * j + 1] {
+                        excess += w_prime[(r, q)] * quad(g(r), g(q));
+                    }
+                }
+                lambda[(PARAMETERS_PER_RADAR * i + t, PARAMETERS_PER_RADAR * j + t)] -= excess;
+            }
+        }
+    }
     let eta = hb.transpose() * &wy;
     let yy = y.dot(&wy);
+    let wd = DVector::from_fn(rows, |r, _| {
+        (0..m).map(|i| w_prime[(r, 2 * i)]).sum::<f64>()
+    });
+    let delay_l_ab = hb.transpose() * &wd;
+    let delay_l_aa = (0..m).map(|i| wd[2 * i]).sum::<f64>();
+    let delay_eta = wd.dot(&y);
     if !(finite(lambda.as_slice()) && finite(eta.as_slice()) && yy.is_finite()) {
         return Err(Skip::NonFinite);
     }
@@ -550,6 +596,9 @@ fn sample_information(
         eta,
         yy,
         dof: rows - d,
+        delay_l_ab,
+        delay_l_aa,
+        delay_eta,
     })
 }
 
@@ -753,6 +802,13 @@ pub struct JointEstimator {
     /// The full least-squares fit at the last refresh (the residual gate's biases).
     reference: Vec<f64>,
     skips: JointSkips,
+    /// σ_d of the per-aircraft transponder delay, metres (0: not modelled;
+    /// [`super::aircraft_effect`]). `lambda` and `eta` are then the effective Λ and η, the
+    /// delays eliminated.
+    #[serde(default)]
+    transponder_delay_sigma_m: f64,
+    #[serde(default)]
+    effects: AircraftEffects,
 }
 
 impl JointEstimator {
@@ -782,7 +838,31 @@ impl JointEstimator {
             held: vec![None; p],
             reference: vec![0.0; p],
             skips: JointSkips::default(),
+            transponder_delay_sigma_m: 0.0,
+            effects: AircraftEffects::new(),
         }
+    }
+
+    /// Models each aircraft's transponder delay as a random effect with σ `sigma_m`
+    /// ([`super::aircraft_effect`]); 0 (the default of [`Self::new`]) does not. Samples
+    /// without [`EstimatorSample::aircraft`] are taken as the only sample of their aircraft.
+    pub fn with_transponder_delay(mut self, sigma_m: f64) -> Self {
+        self.set_transponder_delay(sigma_m);
+        self
+    }
+
+    /// As [`Self::with_transponder_delay`], after a restore (applies to the samples to come).
+    pub fn set_transponder_delay(&mut self, sigma_m: f64) {
+        self.transponder_delay_sigma_m = if sigma_m.is_finite() && sigma_m > 0.0 {
+            sigma_m
+        } else {
+            0.0
+        };
+    }
+
+    /// Aircraft whose transponder delay is currently modelled.
+    pub fn aircraft_tracked(&self) -> usize {
+        self.effects.len()
     }
 
     /// Takes the thresholds of a (possibly changed) configuration after a restore; the layout
@@ -809,6 +889,7 @@ impl JointEstimator {
             && self.samples.len() == radars
             && self.held.len() == p
             && self.reference.len() == p
+            && self.effects.is_consistent(p)
             && [&self.previous, &self.current]
                 .iter()
                 .all(|b| b.lambda.len() == p * p && b.eta.len() == p)
@@ -1055,6 +1136,7 @@ impl BiasEstimator for JointEstimator {
         if decay != 1.0 {
             self.lambda.iter_mut().for_each(|v| *v *= decay);
             self.eta.iter_mut().for_each(|v| *v *= decay);
+            self.effects.decay(decay);
         }
         if self.current.samples >= self.block_samples {
             let p = parameter_count(self.n);
@@ -1073,6 +1155,29 @@ impl BiasEstimator for JointEstimator {
         block.yy += info.yy;
         block.dof += info.dof as f64;
         block.samples += 1;
+        if self.transponder_delay_sigma_m > 0.0 {
+            let effect = SampleEffect {
+                columns: &info.columns,
+                l_ab: info.delay_l_ab.as_slice(),
+                l_aa: info.delay_l_aa,
+                eta_a: info.delay_eta,
+            };
+            // Without an aircraft the sample is its own aircraft (a key no aircraft has).
+            let key = sample.aircraft.unwrap_or(u64::MAX - self.samples_total);
+            let prior_inv = self.transponder_delay_sigma_m.powi(-2);
+            self.effects.fold(
+                &mut self.lambda,
+                &mut self.eta,
+                p,
+                key,
+                sample.t_ns,
+                &effect,
+                prior_inv,
+            );
+            if sample.aircraft.is_none() {
+                self.effects.forget(key);
+            }
+        }
         for o in &sample.observations {
             self.samples[o.radar_index] += 1;
         }
@@ -1080,6 +1185,7 @@ impl BiasEstimator for JointEstimator {
         let k = self.samples_total;
         if k.is_power_of_two() || k.is_multiple_of(HOLD_REFRESH) {
             self.refresh();
+            self.effects.purge(sample.t_ns);
         }
     }
 
