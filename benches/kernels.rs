@@ -240,6 +240,7 @@ fn gate_and_update(c: &mut Criterion) {
             truth_id: 0,
             mode_s_address: None,
             altitude_m: Some(10_000.0),
+            ..Default::default()
         },
     };
     let gate = ChiSquareGate::from_probability(0.99).expect("valid probability");

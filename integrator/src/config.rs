@@ -38,6 +38,58 @@ pub enum AssociationConfig {
     NearestNeighbour,
 }
 
+/// How tentative tracks are confirmed and tracks deleted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitiationConfig {
+    /// M of N scan slots confirm ([`crate::initiator::MofN`]); deletion after
+    /// `delete_after_missed_scans` scans without a plot ([`crate::deleter::MissedScansDeleter`]).
+    MofN,
+    /// The sequential track score with SPRT thresholds ([`crate::score`]): confirmation
+    /// ([`crate::initiator::SprtConfirmer`]) and deletion ([`crate::deleter::ScoreDeleter`]) by
+    /// the score, against the false-plot density of [`crate::clutter`].
+    SequentialScore,
+}
+
+/// The sequential track score's parameters ([`crate::score`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoreConfig {
+    /// P_D assumed per radar scan of a track (below the radars' true one: a miss then costs
+    /// less than it should, so a real track is not deleted by one radar's bad scans).
+    pub detection_probability: f64,
+    /// α: probability that a track of false plots confirms (the SPRT's upper threshold
+    /// T₂ = ln((1 − β)/α)).
+    pub false_confirm_probability: f64,
+    /// β: probability that a real aircraft's tentative track is deleted (the lower threshold
+    /// T₁ = ln(β/(1 − α))).
+    pub false_delete_probability: f64,
+    /// A confirmed track is deleted once its score fell this far below its maximum.
+    pub confirmed_delete_drop: f64,
+    /// A tentative track that has neither confirmed nor failed by this many scans (of the
+    /// radar that started it) is dropped.
+    pub max_tentative_scans: u32,
+    /// Log-likelihood ratio a plot's Mode S address adds when it equals the track's, and a
+    /// Mode 3/A code that equals the track's (with `use_codes`).
+    pub mode_s_match_llr: f64,
+    pub mode_3a_match_llr: f64,
+}
+
+/// The false-plot density β_FT (per m², per scan of a radar) the score is computed against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ClutterConfig {
+    /// One density everywhere, for every radar.
+    Fixed { density_per_m2: f64 },
+    /// Estimated per radar and per cell from the plots no confirmed track took
+    /// ([`crate::clutter::CellClutterEstimator`]), starting from (and pulled towards) a prior.
+    Estimated {
+        cell_m: f64,
+        /// Memory of the recursive average, seconds.
+        time_constant_s: f64,
+        prior_density_per_m2: f64,
+        /// Weight of the prior, in seconds of observation.
+        prior_weight_s: f64,
+    },
+}
+
 /// Everything the tracker can be told. Build from a preset and adjust fields.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackerConfig {
@@ -60,8 +112,20 @@ pub struct TrackerConfig {
     /// M of N scan slots to confirm a tentative track.
     pub confirm_m: u32,
     pub confirm_n: u32,
-    /// Scans without a plot after which a track is deleted.
+    /// Scans without a plot after which a track is deleted (with [`InitiationConfig::MofN`];
+    /// with the score, the backstop for a track no radar has seen for that long).
     pub delete_after_missed_scans: u32,
+    /// M of N, or the sequential score.
+    pub initiation: InitiationConfig,
+    pub score: ScoreConfig,
+    pub clutter: ClutterConfig,
+    /// Mode S address and Mode 3/A code as association aids ([`crate::identity`]): a code that
+    /// disagrees with the track's forbids the pair, one that agrees adds evidence. `false`:
+    /// position only.
+    pub use_codes: bool,
+    /// σ of a track's altitude when it places a plot without a flight level, metres
+    /// ([`crate::measurement`]).
+    pub track_altitude_sigma_m: f64,
     /// Largest distance from a track's predicted position at which it may take a plot, metres:
     /// a gate that would reach further (a vague young track) is cut at this circle. Also the
     /// base radius of spatial-index queries.
@@ -135,6 +199,11 @@ impl TrackerConfig {
             confirm_m: 2,
             confirm_n: 3,
             delete_after_missed_scans: 3,
+            initiation: InitiationConfig::SequentialScore,
+            score: ScoreConfig::default(),
+            clutter: ClutterConfig::default(),
+            use_codes: true,
+            track_altitude_sigma_m: 300.0,
             max_gate_radius_m: 10_000.0,
             reindex_distance_m: 1_000.0,
             grid_cell_m: 5_000.0,
@@ -159,12 +228,14 @@ impl TrackerConfig {
     }
 
     /// The prior-art baseline: no correction, a fixed window of `window_m` metres instead of
-    /// the statistical gate, plot-by-plot nearest neighbour.
+    /// the statistical gate, plot-by-plot nearest neighbour, M-of-N initiation, position only.
     pub fn uncorrected_wide_gate(window_m: f64) -> Self {
         let base = Self::uncorrected_tight_gate();
         Self {
             gate: GateConfig::Window { window_m },
             association: AssociationConfig::NearestNeighbour,
+            initiation: InitiationConfig::MofN,
+            use_codes: false,
             max_gate_radius_m: base.max_gate_radius_m.max(window_m),
             ..base
         }
@@ -230,6 +301,41 @@ impl TrackerConfig {
                 n: self.confirm_n,
             });
         }
+        let sc = &self.score;
+        let probability = |v: f64, name: &'static str| {
+            if v.is_finite() && v > 0.0 && v < 1.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::Probability { name, value: v })
+            }
+        };
+        probability(sc.detection_probability, "detection_probability")?;
+        probability(sc.false_confirm_probability, "false_confirm_probability")?;
+        probability(sc.false_delete_probability, "false_delete_probability")?;
+        positive(sc.confirmed_delete_drop, "confirmed_delete_drop")?;
+        non_negative(sc.mode_s_match_llr, "mode_s_match_llr")?;
+        non_negative(sc.mode_3a_match_llr, "mode_3a_match_llr")?;
+        if sc.max_tentative_scans == 0 || sc.max_tentative_scans > 64 {
+            return Err(ConfigError::NotPositive {
+                name: "max_tentative_scans (1..=64)",
+                value: f64::from(sc.max_tentative_scans),
+            });
+        }
+        match self.clutter {
+            ClutterConfig::Fixed { density_per_m2 } => positive(density_per_m2, "density_per_m2")?,
+            ClutterConfig::Estimated {
+                cell_m,
+                time_constant_s,
+                prior_density_per_m2,
+                prior_weight_s,
+            } => {
+                positive(cell_m, "cell_m")?;
+                positive(time_constant_s, "time_constant_s")?;
+                positive(prior_density_per_m2, "prior_density_per_m2")?;
+                positive(prior_weight_s, "prior_weight_s")?;
+            }
+        }
+        non_negative(self.track_altitude_sigma_m, "track_altitude_sigma_m")?;
         if self.delete_after_missed_scans == 0 {
             return Err(ConfigError::NotPositive {
                 name: "delete_after_missed_scans",
@@ -283,6 +389,36 @@ impl TrackerConfig {
     }
 }
 
+impl Default for ScoreConfig {
+    fn default() -> Self {
+        Self {
+            detection_probability: 0.9,
+            false_confirm_probability: 1e-6,
+            false_delete_probability: 0.01,
+            // Four misses at P_D = 0.9 (with at most `delete_after_missed_scans` = 3 counted per
+            // radar, a track of one radar is deleted by the missed-scans backstop).
+            confirmed_delete_drop: 4.0 * -(0.1f64.ln()),
+            max_tentative_scans: 5,
+            // ≈ ln 10⁴: an address is unique, but a plot may carry a garbled one.
+            mode_s_match_llr: 9.0,
+            // ≈ ln 50: codes repeat (7000, 2000, …) across aircraft.
+            mode_3a_match_llr: 4.0,
+        }
+    }
+}
+
+impl Default for ClutterConfig {
+    fn default() -> Self {
+        Self::Estimated {
+            cell_m: 20_000.0,
+            time_constant_s: 120.0,
+            // One false plot per scan over a 250 km coverage.
+            prior_density_per_m2: 5e-12,
+            prior_weight_s: 6.0,
+        }
+    }
+}
+
 impl Default for TrackerConfig {
     fn default() -> Self {
         Self::corrected_tight_gate()
@@ -296,6 +432,8 @@ pub enum ConfigError {
     NotPositive { name: &'static str, value: f64 },
     #[error("{name} must be non-negative and finite, got {value}")]
     Negative { name: &'static str, value: f64 },
+    #[error("{name} must be a probability in (0, 1), got {value}")]
+    Probability { name: &'static str, value: f64 },
     #[error("gate probability must be in (0, 1), got {0}")]
     GateProbability(f64),
     #[error("M of N needs 1 ≤ M ≤ N ≤ 64, got {m} of {n}")]

@@ -1,4 +1,9 @@
 //! The `Deleter` role: when a track has gone unseen long enough to be dropped.
+//!
+//! Variants: [`MissedScansDeleter`] (scans without a plot) and [`ScoreDeleter`] (the sequential
+//! track score).
+
+use crate::score::{ScoreThresholds, TrackScore};
 
 /// What a deleter looks at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,6 +36,33 @@ impl Deleter for MissedScansDeleter {
             .saturating_mul(2 * i64::from(self.missed_scans) + 1)
             / 2;
         track.last_update_utc_ns.saturating_add(scans_ns)
+    }
+}
+
+/// Deletion by the track score ([`crate::score`]): a tentative track when L ≤ T₁, a
+/// confirmed one when L ≤ L_max − Δ_drop, L counting each radar's missed scans as time
+/// passes (`timing(r)` = radar r's scan period and lag behind the clock, ns). The time is exact: the k-th miss needed, in the merged order of the radars' miss
+/// times (`None` when the capped misses cannot get there; the tracker's
+/// [`MissedScansDeleter`] backstop then applies).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoreDeleter {
+    pub thresholds: ScoreThresholds,
+}
+
+impl ScoreDeleter {
+    pub fn deletion_due_utc_ns(
+        &self,
+        score: &TrackScore,
+        confirmed: bool,
+        timing: impl Fn(usize) -> (i64, i64),
+    ) -> Option<i64> {
+        let th = &self.thresholds;
+        let threshold = if confirmed {
+            score.max_llr() - th.confirmed_drop
+        } else {
+            th.delete_tentative
+        };
+        score.due_below_utc_ns(threshold, timing, th)
     }
 }
 

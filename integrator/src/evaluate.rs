@@ -30,6 +30,21 @@
 //!   aircraft with most plots in A (ties: the update's own plot's aircraft, else the lowest
 //!   id); updates with empty A or without truth at u are skipped.
 //!
+//! - **Run end** E: the time of the newest non-`Deleted` update (nothing after the last plot
+//!   is observed; a track's deletion after E is cut at E).
+//! - **Confirmed track-time**: Σ over tracks of their confirmed life ∩ (−∞, E + W), a track
+//!   never deleted ending at its last update + W.
+//! - **False track-time**: the part of the confirmed track-time during which the track shows
+//!   no aircraft (false plots feeding it, or coasting after its aircraft was lost);
+//!   **false track-time fraction** = false / confirmed track-time.
+//! - **False tracks**: confirmed tracks that show no aircraft at any time of their confirmed
+//!   life; **per hour** of the run's span (first to last update).
+//! - **Confirmed tracks per aircraft** = (tracks ever confirmed, false ones included) /
+//!   (listed aircraft).
+//! - **Track breaks** = Σ over aircraft of (distinct tracks that ever show it − 1)⁺: each
+//!   track beyond an aircraft's first, whether it took over after a loss or ran beside the
+//!   first (a split).
+//!
 //! Rates with an empty denominator are 0 (the counts say so). All times are exact (interval
 //! arithmetic in ns), no sampling.
 
@@ -68,6 +83,20 @@ pub struct FusionMetrics {
     pub confirmed_tracks: u64,
     /// Targets that failed `Target::validate` and were left out.
     pub targets_ignored: u64,
+    /// Σ of the tracks' confirmed lives (see the module documentation), seconds.
+    pub confirmed_track_time_s: f64,
+    /// Of which no aircraft shown, seconds, and as a fraction of `confirmed_track_time_s`.
+    pub false_track_time_s: f64,
+    pub false_track_time_fraction: f64,
+    /// Confirmed tracks that never show an aircraft, and that count per hour of the run.
+    pub false_tracks: u64,
+    pub false_tracks_per_hour: f64,
+    /// `confirmed_tracks` / listed aircraft.
+    pub confirmed_tracks_per_aircraft: f64,
+    /// Σ over aircraft of (distinct tracks showing it − 1)⁺.
+    pub track_breaks: u64,
+    /// First to last update, seconds (the "per hour" denominator).
+    pub run_span_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -128,6 +157,9 @@ where
         }
         by_track.entry(t.track_id).or_default().push(t);
     }
+    let (run_start, run_end) = run_span(&by_track);
+    let mut confirmed_ns: i128 = 0;
+    let mut false_ns: i128 = 0;
 
     let mut sq_sum = 0.0;
     // aircraft → per track → intervals [from, to) where the track shows it.
@@ -180,6 +212,7 @@ where
             }
         }
         let Some(from) = confirmed_from else { continue };
+        let mut track_shows: Vec<(i64, i64)> = Vec::new();
         for &(u, a) in &plots {
             if a == 0 {
                 continue;
@@ -192,7 +225,32 @@ where
                     .entry(track_id)
                     .or_default()
                     .push((lo, hi));
+                track_shows.push((lo, hi));
             }
+        }
+        // The confirmed life, cut at the run's end (+ W) and, never deleted, at the last update + W.
+        let last_update = updates
+            .iter()
+            .filter(|t| t.status() != Some(TargetStatus::Deleted))
+            .map(|t| t.time_utc_ns)
+            .max()
+            .unwrap_or(from);
+        let life_end = end
+            .min(last_update.saturating_add(w))
+            .min(run_end.saturating_add(w));
+        if from < life_end {
+            let life = i128::from(life_end) - i128::from(from);
+            let shown_ns: i128 = union(&track_shows)
+                .into_iter()
+                .map(|(lo, hi)| (lo.max(from), hi.min(life_end)))
+                .filter(|(lo, hi)| lo < hi)
+                .map(|(lo, hi)| i128::from(hi) - i128::from(lo))
+                .sum();
+            confirmed_ns += life;
+            false_ns += life - shown_ns;
+        }
+        if track_shows.is_empty() {
+            metrics.false_tracks += 1;
         }
     }
 
@@ -204,6 +262,7 @@ where
         let Some(per_track) = shown.get(&a) else {
             continue;
         };
+        metrics.track_breaks += (per_track.len() as u64).saturating_sub(1);
         // +1/−1 events of each track's merged intervals, clipped to the aircraft's life.
         let mut events: Vec<(i64, i32)> = Vec::new();
         for intervals in per_track.values() {
@@ -254,7 +313,36 @@ where
     metrics.aircraft_time_s = aircraft_ns as f64 * 1e-9;
     metrics.covered_time_s = covered_ns as f64 * 1e-9;
     metrics.split_time_s = split_ns as f64 * 1e-9;
+    metrics.confirmed_track_time_s = confirmed_ns as f64 * 1e-9;
+    metrics.false_track_time_s = false_ns as f64 * 1e-9;
+    metrics.false_track_time_fraction = rate_ns(false_ns, confirmed_ns);
+    metrics.run_span_s = (i128::from(run_end) - i128::from(run_start)).max(0) as f64 * 1e-9;
+    metrics.false_tracks_per_hour = if metrics.run_span_s > 0.0 {
+        metrics.false_tracks as f64 * 3600.0 / metrics.run_span_s
+    } else {
+        0.0
+    };
+    metrics.confirmed_tracks_per_aircraft = rate(metrics.confirmed_tracks, lives.len() as u64);
     Ok(metrics)
+}
+
+/// (first, last) time of the non-`Deleted` updates (0, 0 without any).
+fn run_span(by_track: &BTreeMap<u64, Vec<&Target>>) -> (i64, i64) {
+    let times = by_track
+        .values()
+        .flatten()
+        .filter(|t| t.status() != Some(TargetStatus::Deleted))
+        .map(|t| t.time_utc_ns);
+    let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+    for t in times {
+        lo = lo.min(t);
+        hi = hi.max(t);
+    }
+    if lo > hi {
+        (0, 0)
+    } else {
+        (lo, hi)
+    }
 }
 
 /// A confirmed update whose track held plots of two or more aircraft over the last scan (one

@@ -1,6 +1,7 @@
 //! The `Initiator` role: new tentative tracks from plots no track took, and their
-//! confirmation by M of N.
+//! confirmation: by M of N ([`MofN`]), or by the sequential track score ([`SprtConfirmer`]).
 
+use crate::score::{ScoreThresholds, TrackScore};
 use crate::types::{GaussianState, ImmState, Measurement, MODES};
 use nalgebra::{Matrix4, Vector4};
 
@@ -87,9 +88,39 @@ impl Confirmation {
     }
 
     /// After this time an unconfirmed track has failed.
+    /// When the track started, and the slot length.
+    pub fn start_utc_ns(&self) -> i64 {
+        self.start_utc_ns
+    }
+    pub fn slot_ns(&self) -> i64 {
+        self.slot_ns
+    }
+
     pub fn deadline_utc_ns(&self, rule: MofN) -> i64 {
         self.start_utc_ns
             .saturating_add(self.slot_ns.saturating_mul(i64::from(rule.n)))
+    }
+}
+
+/// Confirmation by the sequential score (Wald's SPRT, [`crate::score`]): a tentative track is
+/// confirmed when L ≥ T₂ = ln((1 − β)/α), fails when L ≤ T₁ = ln(β/(1 − α)) (the deleter's
+/// part, [`crate::deleter::ScoreDeleter`]), and is dropped when it has done neither by
+/// `max_tentative_scans` scans of the radar that started it (a track hovering between the
+/// thresholds on plots of little evidence).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SprtConfirmer {
+    pub thresholds: ScoreThresholds,
+    pub max_tentative_scans: u32,
+}
+
+impl SprtConfirmer {
+    pub fn is_confirmed(&self, score: &TrackScore) -> bool {
+        score.llr() >= self.thresholds.confirm
+    }
+
+    /// When a tentative track started at `start_utc_ns` by a radar of scan `slot_ns` is dropped.
+    pub fn deadline_utc_ns(&self, start_utc_ns: i64, slot_ns: i64) -> i64 {
+        start_utc_ns.saturating_add(slot_ns.saturating_mul(i64::from(self.max_tentative_scans)))
     }
 }
 
@@ -113,6 +144,7 @@ mod tests {
                 truth_id: 0,
                 mode_s_address: None,
                 altitude_m: None,
+                ..Default::default()
             },
         };
         let imm = SinglePointInitiator {

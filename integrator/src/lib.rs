@@ -41,17 +41,20 @@
 //! [`Target`]: boresight_wire::Target
 
 pub mod associator;
+pub mod clutter;
 pub mod config;
 pub mod corrector;
 pub mod deleter;
 pub mod evaluate;
 pub mod gate;
 pub mod hypothesiser;
+pub mod identity;
 pub mod initiator;
 pub mod measurement;
 pub mod predictor;
 pub mod prefilter;
 pub mod role;
+pub mod score;
 pub mod spatial_index;
 mod track;
 pub mod tracker;
@@ -59,8 +62,8 @@ pub mod types;
 pub mod updater;
 
 pub use config::{
-    AssociationConfig, ConfigError, CorrectionConfig, FusionPreset, GateConfig, TrackerConfig,
-    WIDE_GATE_M,
+    AssociationConfig, ClutterConfig, ConfigError, CorrectionConfig, FusionPreset, GateConfig,
+    InitiationConfig, ScoreConfig, TrackerConfig, WIDE_GATE_M,
 };
 pub use corrector::{CorrectionTable, CorrectionTableError, CorrectionTableStats};
 pub use evaluate::{evaluate, EvaluateError, EvaluationConfig, FusionMetrics, TruthInterval};

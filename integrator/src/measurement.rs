@@ -38,6 +38,7 @@ pub struct SiteModel {
     pub sigma_range_m: f64,
     pub sigma_azimuth_rad: f64,
     pub scan_period_ns: i64,
+    pub max_range_m: f64,
 }
 
 impl SiteModel {
@@ -55,6 +56,7 @@ impl SiteModel {
             sigma_range_m: site.sigma_range_m,
             sigma_azimuth_rad: site.sigma_azimuth_rad,
             scan_period_ns: (site.scan_period_s * 1e9).round() as i64,
+            max_range_m: site.max_range_m,
         }
     }
 
@@ -110,7 +112,10 @@ pub trait MeasurementModel {
 ///
 /// A plot without a flight level is placed at `assumed_altitude_m` and its radial variance is
 /// widened by (k Δg)², Δg the ground-range change over `assumed_altitude_sigma_m`; if even that
-/// geometry is impossible (very short range) it is placed at the site's height (ε ≈ 0).
+/// geometry is impossible (very short range) it is placed at the site's height (ε ≈ 0). It is
+/// never dropped. Once such a plot is fused into a track with an altitude, the tracker places
+/// it again at that altitude h_track, widened by the same rule with σ_h = the track
+/// altitude's σ ([`StereographicMeasurementModel::measure_at_height`]).
 #[derive(Debug, Clone, Copy)]
 pub struct StereographicMeasurementModel {
     pub plane: Stereographic,
@@ -182,14 +187,37 @@ impl MeasurementModel for StereographicMeasurementModel {
         plot: &CorrectedPlot,
         altitude_m: Option<f64>,
     ) -> Result<PlaneMeasurement, MeasurementError> {
+        self.place(site, plot, altitude_m.map(|h| (h, 0.0)))
+    }
+}
+
+impl StereographicMeasurementModel {
+    /// A plot without a flight level placed at a known height `h_m` ± `sigma_h_m` (its track's
+    /// altitude): the radial variance widened by (k Δg)² over `sigma_h_m`.
+    pub fn measure_at_height(
+        &self,
+        site: &SiteModel,
+        plot: &CorrectedPlot,
+        h_m: f64,
+        sigma_h_m: f64,
+    ) -> Result<PlaneMeasurement, MeasurementError> {
+        self.place(site, plot, Some((h_m, sigma_h_m)))
+    }
+
+    fn place(
+        &self,
+        site: &SiteModel,
+        plot: &CorrectedPlot,
+        height: Option<(f64, f64)>,
+    ) -> Result<PlaneMeasurement, MeasurementError> {
         let rho = plot.slant_range_m;
         if !(rho.is_finite() && rho > 0.0) {
             return Err(MeasurementError::NonFinite);
         }
         let azimuth = plot.azimuth;
         let hs = site.geodetic.alt_m;
-        let (h, (el, point), sigma_h) = match altitude_m {
-            Some(h) => (h, self.elevation_rad(site, rho, azimuth, h)?, 0.0),
+        let (h, (el, point), sigma_h) = match height {
+            Some((h, sigma_h)) => (h, self.elevation_rad(site, rho, azimuth, h)?, sigma_h),
             None => match self.elevation_rad(site, rho, azimuth, self.assumed_altitude_m) {
                 Ok(el) => (self.assumed_altitude_m, el, self.assumed_altitude_sigma_m),
                 Err(_) => (

@@ -1,9 +1,11 @@
 //! One system track: its filter state, the plots it holds over the out-of-sequence window, and
 //! its bookkeeping (confirmation, identity, altitude).
 
+use crate::identity::TrackIdentity;
 use crate::initiator::{Confirmation, Initiator, MofN};
 use crate::predictor::Predictor;
 use crate::prefilter::{GateBounds, MotionBound};
+use crate::score::TrackScore;
 use crate::types::{dt_s, ImmState, Measurement, PlotOrigin, MODES};
 use crate::updater::{h, inverse_spd, Updater};
 use std::collections::VecDeque;
@@ -49,6 +51,8 @@ pub(crate) struct Track {
     pub state: ImmState,
     pub confirmed: bool,
     pub confirmation: Confirmation,
+    /// The sequential score ([`crate::score`]; kept whichever rule confirms).
+    pub score: TrackScore,
     /// Plots in measurement-time order with the posterior after each; the last posterior is
     /// `state` (except after a retrodicted update, which has no place in the list).
     history: VecDeque<HistoryEntry>,
@@ -63,6 +67,8 @@ pub(crate) struct Track {
     /// Measurement time and altitude of the latest plot with a flight level.
     altitude: Option<(i64, f64)>,
     mode_s: ModeS,
+    /// Measurement time and code of the newest plot with a Mode 3/A code.
+    mode_3a: Option<(i64, u16)>,
     /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
     /// at every change of state.
     pub bound: GateBounds,
@@ -82,6 +88,7 @@ impl Track {
             state,
             confirmed: confirmation.is_confirmed(mofn),
             confirmation,
+            score: TrackScore::new(m.origin.radar_index, m.t_utc_ns),
             history: VecDeque::from([HistoryEntry {
                 meas: m,
                 posterior: state,
@@ -92,6 +99,7 @@ impl Track {
             newest: m.origin,
             altitude: None,
             mode_s: ModeS::Unknown,
+            mode_3a: None,
             bound: GateBounds {
                 current: MotionBound::of(&state),
                 previous: None,
@@ -245,6 +253,11 @@ impl Track {
                 self.altitude = Some((m.t_utc_ns, h));
             }
         }
+        if let Some(c) = m.origin.mode_3a {
+            if self.mode_3a.is_none_or(|(t, _)| m.t_utc_ns >= t) {
+                self.mode_3a = Some((m.t_utc_ns, c));
+            }
+        }
         if let Some(a) = m.origin.mode_s_address {
             self.mode_s = match self.mode_s {
                 ModeS::Unknown => ModeS::Known(a),
@@ -258,7 +271,24 @@ impl Track {
         self.altitude.map_or(f64::NAN, |(_, h)| h)
     }
 
-    /// The Mode S address when every plot that had one agreed (0 otherwise). Reported only.
+    /// The newest reported altitude, metres, if any plot had one.
+    pub fn known_altitude_m(&self) -> Option<f64> {
+        self.altitude.map(|(_, h)| h)
+    }
+
+    /// The codes the association aids compare ([`crate::identity`]): the Mode S address when
+    /// every plot that had one agreed (none after a conflict), the newest Mode 3/A code.
+    pub fn identity(&self) -> TrackIdentity {
+        TrackIdentity {
+            mode_s_address: match self.mode_s {
+                ModeS::Known(a) => Some(a),
+                _ => None,
+            },
+            mode_3a: self.mode_3a.map(|(_, c)| c),
+        }
+    }
+
+    /// The Mode S address when every plot that had one agreed (0 otherwise).
     pub fn mode_s_address(&self) -> u32 {
         match self.mode_s {
             ModeS::Known(a) => a,

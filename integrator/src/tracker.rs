@@ -41,19 +41,22 @@
 //! corrections since the plot's time, which the generous default bound covers.
 
 use crate::associator::Associator;
-use crate::config::{ConfigError, TrackerConfig};
-use crate::corrector::{AppliedCorrection, CorrectionTable, Corrector};
-use crate::deleter::{Deleter, MissedScansDeleter, TrackActivity};
+use crate::clutter::{CellClutterEstimator, ClutterModel, FixedClutter};
+use crate::config::{ClutterConfig, ConfigError, InitiationConfig, TrackerConfig};
+use crate::corrector::{AppliedCorrection, CorrectedPlot, CorrectionTable, Corrector};
+use crate::deleter::{Deleter, MissedScansDeleter, ScoreDeleter, TrackActivity};
 use crate::hypothesiser::{DistanceHypothesiser, Hypothesiser, TrackView};
-use crate::initiator::{Initiator, MofN, SinglePointInitiator};
+use crate::identity::CodeAid;
+use crate::initiator::{Initiator, MofN, SinglePointInitiator, SprtConfirmer};
 use crate::measurement::{MeasurementModel, SiteModel, StereographicMeasurementModel};
 use crate::predictor::{ImmPredictor, MotionModel, Predictor};
 use crate::prefilter::GateBounds;
+use crate::score::ScoreThresholds;
 use crate::spatial_index::UniformGrid;
 use crate::track::{Filters, Sequencing, Track};
-use crate::types::{Measurement, PlotOrigin};
+use crate::types::{Measurement, PlotOrigin, PlotPolar};
 use crate::updater::ImmKalmanUpdater;
-use boresight_geo::{Geodetic, PlaneXy, Stereographic};
+use boresight_geo::{Azimuth, Geodetic, PlaneXy, Stereographic};
 use boresight_wire::{
     Plot, PlotFlags, PlotRejection, RadarSet, RadarSite, SystemOrigin, Target, TargetStatus,
     MAX_RADARS,
@@ -127,6 +130,14 @@ pub struct TrackerStats {
     pub tracks_deleted: u64,
     /// Tentative tracks deleted without ever being confirmed.
     pub tentative_tracks_dropped: u64,
+    /// Confirmed tracks deleted by their score ([`crate::deleter::ScoreDeleter`]) rather than
+    /// by the missed-scans backstop.
+    pub confirmed_deleted_by_score: u64,
+    /// Plot–track pairs inside the position gate that a disagreeing code forbade, and pairs
+    /// a code agreed on ([`crate::identity`]).
+    pub pairs_forbidden_by_codes: u64,
+    /// Plots without a flight level fused at their track's altitude ([`crate::measurement`]).
+    pub plots_placed_at_track_height: u64,
 }
 
 impl TrackerStats {
@@ -167,6 +178,11 @@ pub struct Tracker {
     initiator: SinglePointInitiator,
     deleter: MissedScansDeleter,
     mofn: MofN,
+    sprt: SprtConfirmer,
+    score_deleter: ScoreDeleter,
+    clutter: Box<dyn ClutterModel + Send + Sync>,
+    /// `None` with `use_codes = false`.
+    codes: Option<CodeAid>,
     tracks: BTreeMap<u64, Track>,
     /// Tracks by position, each with its gating bound ([`crate::prefilter`]).
     index: UniformGrid<GateBounds>,
@@ -175,6 +191,8 @@ pub struct Tracker {
     next_track_id: u64,
     /// Newest measurement time processed, UTC ns.
     clock_utc_ns: i64,
+    /// Per radar index, its newest plot's time (a radar's misses are known up to there).
+    radar_clock_utc_ns: Vec<i64>,
     stats: TrackerStats,
 }
 
@@ -237,11 +255,34 @@ impl Tracker {
             origin.lon_deg,
             origin.alt_m,
         ));
-        let site_models = sites
+        let site_models: Vec<SiteModel> = sites
             .iter()
             .enumerate()
             .map(|(i, s)| SiteModel::new(s, i, &plane))
             .collect();
+        let sc = &config.score;
+        let thresholds = ScoreThresholds::new(
+            sc.detection_probability,
+            sc.false_confirm_probability,
+            sc.false_delete_probability,
+            sc.confirmed_delete_drop,
+            config.delete_after_missed_scans,
+        );
+        let clutter: Box<dyn ClutterModel + Send + Sync> = match config.clutter {
+            ClutterConfig::Fixed { density_per_m2 } => Box::new(FixedClutter { density_per_m2 }),
+            ClutterConfig::Estimated {
+                cell_m,
+                time_constant_s,
+                prior_density_per_m2,
+                prior_weight_s,
+            } => Box::new(CellClutterEstimator::new(
+                &site_models,
+                cell_m,
+                time_constant_s,
+                prior_density_per_m2,
+                prior_weight_s,
+            )),
+        };
         let turn = |w: f64| MotionModel::CoordinatedTurn {
             turn_rate_rad_s: w,
             accel_psd_m2_per_s3: config.turn_accel_psd_m2_per_s3,
@@ -279,12 +320,23 @@ impl Tracker {
                 m: config.confirm_m,
                 n: config.confirm_n,
             },
+            sprt: SprtConfirmer {
+                thresholds,
+                max_tentative_scans: config.score.max_tentative_scans,
+            },
+            score_deleter: ScoreDeleter { thresholds },
+            clutter,
+            codes: config.use_codes.then_some(CodeAid {
+                mode_s_match_llr: config.score.mode_s_match_llr,
+                mode_3a_match_llr: config.score.mode_3a_match_llr,
+            }),
             tracks: BTreeMap::new(),
             index: UniformGrid::with_payload(config.grid_cell_m),
             reindex_queue: BinaryHeap::new(),
             delete_queue: BinaryHeap::new(),
             next_track_id: 1,
             clock_utc_ns: i64::MIN,
+            radar_clock_utc_ns: vec![i64::MIN; sites.len()],
             stats: TrackerStats::default(),
             sites: site_models,
             radars,
@@ -341,6 +393,11 @@ impl Tracker {
         let Some(newest) = batch.iter().map(|m| m.t_utc_ns).max() else {
             return out;
         };
+        for m in &batch {
+            if let Some(c) = self.radar_clock_utc_ns.get_mut(m.origin.radar_index) {
+                *c = (*c).max(m.t_utc_ns);
+            }
+        }
         self.advance(newest, &mut out);
 
         let mut hypotheses = Vec::new();
@@ -354,15 +411,37 @@ impl Tracker {
             self.stats.candidates_predicted += counts.predicted;
             self.stats.candidates_excluded += counts.excluded;
         }
+        if let Some(codes) = &self.codes {
+            let tracks = &self.tracks;
+            self.stats.pairs_forbidden_by_codes += codes.apply(
+                &mut hypotheses,
+                |i| batch.get(i).map(|m| &m.origin),
+                |id| tracks.get(&id).map(|t| t.identity()),
+            );
+        }
         let assignments = self.associator.associate(&hypotheses);
-        let mut updates: Vec<(i64, usize, u64)> = assignments
+        // (time, plot, track, the pair's −2 ln L): the score's evidence.
+        let mut updates: Vec<(i64, usize, u64, f64)> = assignments
             .iter()
-            .map(|a| (batch[a.plot].t_utc_ns, a.plot, a.track))
+            .map(|a| {
+                let nll = hypotheses
+                    .iter()
+                    .find(|h| h.plot == a.plot && h.track == a.track)
+                    .map_or(f64::INFINITY, |h| h.score.neg_log_likelihood);
+                (batch[a.plot].t_utc_ns, a.plot, a.track, nll)
+            })
             .collect();
-        updates.sort_unstable();
+        updates.sort_unstable_by(|a, b| (a.0, a.1, a.2).cmp(&(b.0, b.1, b.2)));
         let mut taken = vec![false; batch.len()];
-        for (_, i, track_id) in updates {
-            taken[i] = self.update_track(track_id, batch[i], &mut out);
+        let mut claimed = vec![false; batch.len()];
+        for (_, i, track_id, nll) in updates {
+            claimed[i] = self.tracks.get(&track_id).is_some_and(|t| t.confirmed);
+            taken[i] = self.update_track(track_id, batch[i], nll, &mut out);
+        }
+        // The false-plot density learns from the plots no confirmed track took.
+        for (m, _) in batch.iter().zip(&claimed).filter(|(_, c)| !**c) {
+            self.clutter
+                .observe_unclaimed(m.origin.radar_index, &m.z, m.t_utc_ns);
         }
         for (m, _) in batch.iter().zip(&taken).filter(|(_, t)| !**t) {
             self.start_track(*m, &mut out);
@@ -412,8 +491,47 @@ impl Tracker {
                 mode_s_address: plot
                     .has(PlotFlags::MODE_S_VALID)
                     .then_some(plot.mode_s_address),
+                mode_3a: plot.has(PlotFlags::MODE_3A_VALID).then_some(plot.mode_3a),
                 altitude_m,
+                polar: PlotPolar {
+                    slant_range_m: corrected.slant_range_m,
+                    azimuth_rad: corrected.azimuth.radians(),
+                    bias_sigma_rad: corrected.bias_sigma_rad,
+                    range_bias_sigma_m: corrected.range_bias_sigma_m,
+                },
             },
+        })
+    }
+
+    /// A plot without a flight level, to be fused into a track with an altitude: placed again
+    /// at that altitude (σ = `track_altitude_sigma_m`) instead of the assumed one. Unchanged
+    /// when it has a flight level, the track has none, or that geometry is impossible.
+    fn at_track_height(
+        &self,
+        m: Measurement,
+        track_altitude_m: Option<f64>,
+    ) -> Option<Measurement> {
+        if m.origin.altitude_m.is_some() {
+            return None;
+        }
+        let h = track_altitude_m?;
+        let site = self.sites.get(m.origin.radar_index)?;
+        let p = m.origin.polar;
+        let corrected = CorrectedPlot {
+            slant_range_m: p.slant_range_m,
+            azimuth: Azimuth::from_radians(p.azimuth_rad),
+            bias_sigma_rad: p.bias_sigma_rad,
+            range_bias_sigma_m: p.range_bias_sigma_m,
+            applied: AppliedCorrection::None,
+        };
+        let placed = self
+            .model
+            .measure_at_height(site, &corrected, h, self.config.track_altitude_sigma_m)
+            .ok()?;
+        Some(Measurement {
+            z: placed.z,
+            r: placed.r,
+            ..m
         })
     }
 
@@ -421,8 +539,26 @@ impl Tracker {
         self.sites.get(radar_index).map_or(0, |s| s.scan_period_ns)
     }
 
-    fn update_track(&mut self, id: u64, m: Measurement, out: &mut Vec<Target>) -> bool {
+    /// Fuses plot `m` into track `id`; `nll` is the pair's −2 ln L from the hypothesiser (codes'
+    /// evidence included), the track score's evidence.
+    fn update_track(&mut self, id: u64, m: Measurement, nll: f64, out: &mut Vec<Target>) -> bool {
         let window_ns = (self.config.oosm_window_s * 1e9) as i64;
+        let Some(altitude) = self.tracks.get(&id).map(|t| t.known_altitude_m()) else {
+            return false;
+        };
+        let m = match self.at_track_height(m, altitude) {
+            Some(placed) => {
+                self.stats.plots_placed_at_track_height += 1;
+                placed
+            }
+            None => m,
+        };
+        let plot_llr = self.sprt.thresholds.plot_llr(
+            nll,
+            self.clutter
+                .density_per_m2(m.origin.radar_index, &m.z, m.t_utc_ns),
+        );
+        let scan_ns = self.scan_ns(m.origin.radar_index);
         let Some(track) = self.tracks.get_mut(&id) else {
             return false;
         };
@@ -445,7 +581,18 @@ impl Tracker {
                 self.stats.plots_retrodicted += 1;
             }
         }
-        if !track.confirmed && track.confirmation.is_confirmed(self.mofn) {
+        track.score.record_plot(
+            m.origin.radar_index,
+            m.t_utc_ns,
+            scan_ns,
+            plot_llr,
+            &self.sprt.thresholds,
+        );
+        let confirms = match self.config.initiation {
+            InitiationConfig::MofN => track.confirmation.is_confirmed(self.mofn),
+            InitiationConfig::SequentialScore => self.sprt.is_confirmed(&track.score),
+        };
+        if !track.confirmed && confirms {
             track.confirmed = true;
             self.stats.tracks_confirmed += 1;
         }
@@ -459,7 +606,11 @@ impl Tracker {
         let id = self.next_track_id;
         self.next_track_id += 1;
         let state = self.initiator.initiate(&m);
-        let track = Track::new(id, m, state, self.scan_ns(m.origin.radar_index), self.mofn);
+        let mut track = Track::new(id, m, state, self.scan_ns(m.origin.radar_index), self.mofn);
+        if self.config.initiation == InitiationConfig::SequentialScore {
+            // L₁ = 0 < T₂: a track of one plot is never confirmed by the score.
+            track.confirmed = self.sprt.is_confirmed(&track.score);
+        }
         self.stats.plots_initiated += 1;
         self.stats.tracks_initiated += 1;
         if track.confirmed {
@@ -509,15 +660,50 @@ impl Tracker {
     }
 
     fn deletion_due(&self, track: &Track) -> i64 {
+        self.deletion_due_by(track).0
+    }
+
+    /// When the track is deleted, and whether by its score (the sequential score's rule
+    /// falling due before the missed-scans backstop).
+    fn deletion_due_by(&self, track: &Track) -> (i64, bool) {
         let activity = TrackActivity {
             last_update_utc_ns: track.state.t_utc_ns(),
             scan_period_ns: track.scan_period_ns(|i| self.scan_ns(i)),
         };
         let missed = self.deleter.deletion_due_utc_ns(&activity);
-        if track.confirmed {
-            missed
-        } else {
-            missed.min(track.confirmation.deadline_utc_ns(self.mofn))
+        match self.config.initiation {
+            InitiationConfig::MofN => {
+                if track.confirmed {
+                    (missed, false)
+                } else {
+                    (
+                        missed.min(track.confirmation.deadline_utc_ns(self.mofn)),
+                        false,
+                    )
+                }
+            }
+            InitiationConfig::SequentialScore => {
+                let mut due = missed;
+                if !track.confirmed {
+                    let c = &track.confirmation;
+                    due = due.min(self.sprt.deadline_utc_ns(c.start_utc_ns(), c.slot_ns()));
+                }
+                let timing = |i: usize| {
+                    let lag = self
+                        .radar_clock_utc_ns
+                        .get(i)
+                        .filter(|&&t| t != i64::MIN)
+                        .map_or(0, |&t| self.clock_utc_ns.saturating_sub(t).max(0));
+                    (self.scan_ns(i), lag)
+                };
+                match self
+                    .score_deleter
+                    .deletion_due_utc_ns(&track.score, track.confirmed, timing)
+                {
+                    Some(by_score) if by_score < due => (by_score, true),
+                    _ => (due, false),
+                }
+            }
         }
     }
 
@@ -554,6 +740,8 @@ impl Tracker {
             self.stats.tracks_deleted += 1;
             if !track.confirmed {
                 self.stats.tentative_tracks_dropped += 1;
+            } else if self.deletion_due_by(&track).1 {
+                self.stats.confirmed_deleted_by_score += 1;
             }
             // Deleted when it fell due (not at `now`, which may be a far watermark).
             out.push(self.target_of(&track, Some(due.max(track.state.t_utc_ns()))));

@@ -95,8 +95,19 @@ impl ImmState {
     }
 }
 
+/// A plot's polar measurement after the corrector: what the measurement model needs to place
+/// it again at another height ([`crate::measurement`], a plot without a flight level placed at
+/// its track's altitude).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlotPolar {
+    pub slant_range_m: f64,
+    pub azimuth_rad: f64,
+    pub bias_sigma_rad: f64,
+    pub range_bias_sigma_m: f64,
+}
+
 /// Where a measurement came from: what the published [`Target`](boresight_wire::Target)
-/// repeats about its newest plot. None of it is used for association.
+/// repeats about its newest plot, and its codes (association aids, [`crate::identity`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PlotOrigin {
     pub radar_id: RadarId,
@@ -106,10 +117,13 @@ pub struct PlotOrigin {
     pub published_mono_ns: u64,
     /// Simulator truth id, copied to `Target::newest_plot_truth_id` for the evaluator only.
     pub truth_id: u64,
-    /// Mode S address when the plot carried one (reported in the target, never associated on).
+    /// Mode S address and Mode 3/A code when the plot carried them.
     pub mode_s_address: Option<u32>,
+    pub mode_3a: Option<u16>,
     /// Reported altitude (from the flight level), metres.
     pub altitude_m: Option<f64>,
+    /// The corrected polar measurement.
+    pub polar: PlotPolar,
 }
 
 /// One plot as a position measurement in the system plane.

@@ -137,6 +137,7 @@ mod tests {
             truth_id: 0,
             mode_s_address: None,
             altitude_m: None,
+            ..Default::default()
         }
     }
 

@@ -3,8 +3,8 @@
 mod common;
 
 use boresight_integrator::{
-    evaluate, CorrectionTable, EvaluationConfig, FusionMetrics, Rejection, Tracker, TrackerConfig,
-    TrackerStats,
+    evaluate, CorrectionTable, EvaluationConfig, FusionMetrics, InitiationConfig, Rejection,
+    Tracker, TrackerConfig, TrackerStats,
 };
 use boresight_wire::{Plot, PlotCheck, PlotRejection, RadarSet, Target, TargetStatus};
 use common::{corrected_at_source, default_scenario, Scenario, NM};
@@ -546,8 +546,12 @@ fn tracks_end_with_a_deleted_update_after_the_missed_scans() {
     let s = default_scenario(21);
     let t = table(&s);
     let plots = single_aircraft_plots(&s, 2, 60);
-    let mut tracker =
-        Tracker::new(s.sites(), s.origin, TrackerConfig::corrected_tight_gate()).unwrap();
+    // M of N: deletion by missed scans only (the score's deletion has its own test).
+    let config = TrackerConfig {
+        initiation: InitiationConfig::MofN,
+        ..TrackerConfig::corrected_tight_gate()
+    };
+    let mut tracker = Tracker::new(s.sites(), s.origin, config).unwrap();
     let mut check = PlotCheck::new(tracker.radars().clone());
     for p in &plots {
         tracker.process_batch(&check.accept(std::slice::from_ref(p)), &t);

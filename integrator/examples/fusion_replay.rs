@@ -1,0 +1,134 @@
+//! Replays a scenario's simulated plots through the tracker in-process and scores the targets
+//! against the truth, with the radars' injected biases as the corrections (the registration a
+//! perfect calibrator would give) or uncorrected: separates fusion from registration.
+//!
+//! `cargo run --release -p boresight-integrator --example fusion_replay -- SCENARIO.toml
+//!  [--uncorrected] [--mofn] [--no-codes] [--no-false-plots] [--no-range-time]`
+//!
+//! Prints one JSON line with the metrics, the tracker's counters and the cost per plot.
+
+use boresight_integrator::{
+    evaluate, CorrectionTable, EvaluationConfig, TrackerConfig, TruthInterval,
+};
+use boresight_integrator::{InitiationConfig, Tracker};
+use boresight_scenario::Scenario;
+use boresight_simulator::SimulatedRun;
+use boresight_wire::{Correction, PlotCheck, RadarSet};
+use std::time::Instant;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let path = args
+        .first()
+        .ok_or("usage: fusion_replay SCENARIO.toml [flags]")?;
+    let flag = |f: &str| args.iter().any(|a| a == f);
+    let mut scenario = Scenario::from_file(std::path::Path::new(path))?;
+    if flag("--no-false-plots") {
+        for r in &mut scenario.radars {
+            r.false_plots_per_scan = 0.0;
+        }
+    }
+    if flag("--no-range-time") {
+        for r in &mut scenario.radars {
+            r.range_bias_m = 0.0;
+            r.range_gain_ppm = 0.0;
+            r.time_bias_s = 0.0;
+        }
+    }
+    let run = SimulatedRun::of(&scenario);
+    let radars = RadarSet::new(scenario.radar_ids());
+    let mut table = CorrectionTable::new(radars.clone());
+    let mut config = if flag("--uncorrected") {
+        TrackerConfig::uncorrected_tight_gate()
+    } else {
+        TrackerConfig::corrected_tight_gate()
+    };
+    if flag("--mofn") {
+        config.initiation = InitiationConfig::MofN;
+    }
+    if flag("--no-codes") {
+        config.use_codes = false;
+    }
+    if !flag("--uncorrected") {
+        for (k, r) in scenario.radars.iter().enumerate() {
+            // The injected azimuth and range offset as a converged correction (gain and time
+            // offset have no place in the table).
+            table.update(&Correction {
+                epoch: k as u64 + 1,
+                valid_from_utc_ns: 1,
+                azimuth_correction_rad: -r.azimuth_bias_deg.to_radians(),
+                azimuth_sigma_rad: 0.005f64.to_radians(),
+                crlb_sigma_rad: f64::NAN,
+                running_mean_correction_rad: 0.0,
+                running_mean_sigma_rad: 0.0,
+                range_correction_m: -r.range_bias_m,
+                range_sigma_m: 5.0,
+                samples_used: 1,
+                samples_rejected: 0,
+                radar_id: r.site.id,
+                state: 2,
+                range_valid: 1,
+                _reserved: 0,
+            })?;
+        }
+    }
+    let mut tracker = Tracker::new(scenario.sites(), scenario.origin, config)?;
+    let mut check = PlotCheck::new(radars);
+    let plots: Vec<_> = run
+        .plots
+        .iter()
+        .filter(|p| check.check(p).is_ok())
+        .copied()
+        .collect();
+    let mut targets = Vec::new();
+    let t0 = Instant::now();
+    for p in &plots {
+        targets.extend(tracker.process_batch(std::slice::from_ref(p), &table));
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(clock) = tracker.clock_utc_ns() {
+        targets.extend(tracker.advance_to(clock + 3_600_000_000_000));
+    }
+    let longest = scenario
+        .radars
+        .iter()
+        .map(|r| r.site.scan_period_s)
+        .fold(0.0, f64::max);
+    let intervals: Vec<TruthInterval> = run
+        .observed()
+        .into_iter()
+        .map(|o| TruthInterval {
+            truth_id: o.truth_id,
+            start_utc_ns: o.first_utc_ns,
+            end_utc_ns: o.last_utc_ns,
+        })
+        .collect();
+    let m = evaluate(
+        &targets,
+        |id, t| run.position(id, t),
+        &intervals,
+        &EvaluationConfig {
+            scan_window_ns: (1.5 * longest * 1e9) as i64,
+        },
+    )?;
+    let s = tracker.stats();
+    println!(
+        "{{\"scenario\":{path:?},\"plots\":{},\"aircraft\":{},\"confirmed_tracks\":{},\"tracks_per_aircraft\":{:.3},\"false_track_time_fraction\":{:.5},\"false_tracks\":{},\"false_tracks_per_hour\":{:.2},\"track_breaks\":{},\"completeness\":{:.4},\"false_merge_rate\":{:.5},\"split_rate\":{:.5},\"rmse_m\":{:.1},\"tracks_initiated\":{},\"plots_rejected\":{},\"ns_per_plot\":{:.0}}}",
+        plots.len(),
+        intervals.len(),
+        m.confirmed_tracks,
+        m.confirmed_tracks_per_aircraft,
+        m.false_track_time_fraction,
+        m.false_tracks,
+        m.false_tracks_per_hour,
+        m.track_breaks,
+        m.completeness,
+        m.false_merge_rate,
+        m.split_rate,
+        m.rmse_m,
+        s.tracks_initiated,
+        s.rejected_total(),
+        wall * 1e9 / plots.len().max(1) as f64,
+    );
+    Ok(())
+}
