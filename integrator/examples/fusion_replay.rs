@@ -3,7 +3,7 @@
 //! perfect calibrator would give) or uncorrected: separates fusion from registration.
 //!
 //! `cargo run --release -p boresight-integrator --example fusion_replay -- SCENARIO.toml
-//!  [--uncorrected] [--mofn] [--no-codes] [--no-false-plots] [--no-range-time]`
+//!  [--uncorrected] [--mofn] [--no-codes] [--no-false-plots] [--no-range-time] [--no-isa] [--no-delay]`
 //!
 //! Prints one JSON line with the metrics, the tracker's counters and the cost per plot.
 
@@ -35,6 +35,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.time_bias_s = 0.0;
         }
     }
+    if flag("--no-isa") {
+        scenario.atmosphere.isa_deviation_k = 0.0;
+        scenario.atmosphere.geoid_height_m = 0.0;
+    }
+    if flag("--no-delay") {
+        if let Some(t) = scenario.traffic.as_mut() {
+            t.transponder_delay_sigma_m = 0.0;
+        }
+    }
     let run = SimulatedRun::of(&scenario);
     let radars = RadarSet::new(scenario.radar_ids());
     let mut table = CorrectionTable::new(radars.clone());
@@ -45,6 +54,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     if flag("--mofn") {
         config.initiation = InitiationConfig::MofN;
+    }
+    if let Some(f) = args
+        .iter()
+        .position(|a| a == "--fl-sigma")
+        .and_then(|i| args.get(i + 1))
+    {
+        config.flight_level_sigma_fraction = f.parse()?;
+    }
+    let value = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse::<f64>().ok())
+    };
+    if let Some(v) = value("--drop") {
+        config.score.confirmed_delete_drop = v;
+    }
+    if let Some(v) = value("--pd") {
+        config.score.detection_probability = v;
+    }
+    if let Some(v) = value("--missed") {
+        config.delete_after_missed_scans = v as u32;
     }
     if flag("--no-codes") {
         config.use_codes = false;

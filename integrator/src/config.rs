@@ -142,6 +142,9 @@ pub struct TrackerConfig {
     /// Altitude assumed for plots without a flight level, metres, and its σ.
     pub assumed_altitude_m: f64,
     pub assumed_altitude_sigma_m: f64,
+    /// σ of the geometric height a flight level stands for, as a fraction of the height above
+    /// the radar ([`crate::measurement`]): Mode C is pressure altitude.
+    pub flight_level_sigma_fraction: f64,
     /// `false`: gate against every track (brute force; for tests and benchmarks).
     pub use_spatial_index: bool,
     /// `false`: predict every candidate before gating, without the cheap exclusion bound of
@@ -211,6 +214,8 @@ impl TrackerConfig {
             oosm_window_s: 20.0,
             assumed_altitude_m: 6_000.0,
             assumed_altitude_sigma_m: 3_000.0,
+            // ≈ ISA ± 15 K (0.35 % per kelvin).
+            flight_level_sigma_fraction: 0.05,
             use_spatial_index: true,
             use_prefilter: true,
         }
@@ -354,6 +359,10 @@ impl TrackerConfig {
             });
         }
         non_negative(self.assumed_altitude_sigma_m, "assumed_altitude_sigma_m")?;
+        non_negative(
+            self.flight_level_sigma_fraction,
+            "flight_level_sigma_fraction",
+        )?;
         Ok(())
     }
 

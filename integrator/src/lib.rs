@@ -8,8 +8,9 @@
 //! ```text
 //! Plot (checked) ─▶ Corrector (M7a / M7b) ─▶ MeasurementModel
 //!      ─▶ Hypothesiser (spatial index ─▶ Predictor ─▶ Gate) ─▶ Associator (per batch)
-//!      ─▶ Updater (Kalman) ─▶ Target
-//!      └─▶ Initiator (M of N)      Deleter (missed scans) ─▶ Target (deleted)
+//!      ─▶ IdentityAid (codes) ─▶ Updater (Kalman) ─▶ Target
+//!      └─▶ Initiator (track score / M of N)   Deleter (score / missed scans) ─▶ Target (deleted)
+//!                 ▲ ClutterModel (false-plot density per radar and cell)
 //! ```
 //!
 //! - [`corrector`]: M7a, the integrator corrects each plot's azimuth with the latest converged
@@ -17,8 +18,9 @@
 //!   `CORRECTED_AT_SOURCE` is never corrected twice; a radar without a converged correction is
 //!   fused uncorrected with its covariance widened by the bias uncertainty, never dropped.
 //! - [`measurement`]: plot → position and covariance in the system plane (exact WGS-84 chain).
-//! - [`hypothesiser`], [`predictor`], [`gate`], [`associator`], [`updater`], [`initiator`],
-//!   [`deleter`]: the tracking roles; [`spatial_index`] keeps gating cost per plot independent
+//! - [`hypothesiser`], [`predictor`], [`gate`], [`identity`], [`associator`], [`updater`],
+//!   [`initiator`], [`deleter`], [`clutter`]: the tracking roles; [`score`] the sequential
+//!   track score (SPRT) the initiator and deleter decide by; [`spatial_index`] keeps gating cost per plot independent
 //!   of the track count, [`prefilter`] excludes most candidates before their prediction.
 //! - [`config`]: the three configurations the product compares (M9): corrected + tight gate,
 //!   uncorrected + tight gate, and the prior-art baseline (uncorrected + fixed wide window +
@@ -26,8 +28,10 @@
 //! - [`evaluate`]: pure metrics over a run against caller-supplied truth (false merge, split,
 //!   RMSE, completeness). It is never used by the tracker.
 //!
-//! The integrator associates by position only: Mode S addresses and truth ids never take part
-//! in association (truth ids are only copied into `Target::newest_plot_truth_id`).
+//! The integrator associates by position, with the codes as aids ([`identity`], configurable
+//! off with `use_codes`): a Mode S address or Mode 3/A code that disagrees with a track's
+//! forbids the pair, one that agrees adds evidence. Truth ids never take part in association
+//! (they are only copied into `Target::newest_plot_truth_id`, for the evaluator).
 //!
 //! The plots reach the tracker checked: [`PlotCheck`](boresight_wire::PlotCheck) (validation,
 //! each radar's order) runs once per process, in the role's intake; in-process callers run it

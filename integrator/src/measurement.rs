@@ -115,12 +115,17 @@ pub trait MeasurementModel {
 /// geometry is impossible (very short range) it is placed at the site's height (ε ≈ 0). It is
 /// never dropped. Once such a plot is fused into a track with an altitude, the tracker places
 /// it again at that altitude h_track, widened by the same rule with σ_h = the track
-/// altitude's σ ([`StereographicMeasurementModel::measure_at_height`]).
+/// altitude's σ ([`StereographicMeasurementModel::measure_at_height`]). A plot with a flight
+/// level is widened the same way by σ_h = `flight_level_sigma_fraction` × (h − h_site).
 #[derive(Debug, Clone, Copy)]
 pub struct StereographicMeasurementModel {
     pub plane: Stereographic,
     pub assumed_altitude_m: f64,
     pub assumed_altitude_sigma_m: f64,
+    /// σ of the height a flight level stands for, as a fraction of that height: Mode C reports
+    /// pressure altitude, which departs from the geometric height by the air's deviation
+    /// from the standard atmosphere (≈ 0.35 % per kelvin: +15 K puts FL300 530 m higher).
+    pub flight_level_sigma_fraction: f64,
 }
 
 /// The cone of silence: above this the ground range barely changes with slant range and the
@@ -187,7 +192,8 @@ impl MeasurementModel for StereographicMeasurementModel {
         plot: &CorrectedPlot,
         altitude_m: Option<f64>,
     ) -> Result<PlaneMeasurement, MeasurementError> {
-        self.place(site, plot, altitude_m.map(|h| (h, 0.0)))
+        let sigma = |h: f64| self.flight_level_sigma_fraction * (h - site.geodetic.alt_m).abs();
+        self.place(site, plot, altitude_m.map(|h| (h, sigma(h))))
     }
 }
 
@@ -300,6 +306,7 @@ mod tests {
             plane,
             assumed_altitude_m: 6000.0,
             assumed_altitude_sigma_m: 3000.0,
+            flight_level_sigma_fraction: 0.0,
         };
         let s = SiteModel::new(&site, 0, &plane);
         (model, s)

@@ -303,6 +303,7 @@ impl Tracker {
                 plane,
                 assumed_altitude_m: config.assumed_altitude_m,
                 assumed_altitude_sigma_m: config.assumed_altitude_sigma_m,
+                flight_level_sigma_fraction: config.flight_level_sigma_fraction,
             },
             corrector: config.corrector(),
             predictor,

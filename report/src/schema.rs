@@ -118,6 +118,18 @@ pub struct FusionReport {
     pub merged_updates: u64,
     pub aircraft_time_s: f64,
     pub split_time_s: f64,
+    /// Confirmed tracks / aircraft observed (false tracks included).
+    pub confirmed_tracks_per_aircraft: f64,
+    /// Confirmed track-time showing no aircraft, seconds and as a fraction of all confirmed
+    /// track-time.
+    pub false_track_time_s: f64,
+    pub false_track_time_fraction: f64,
+    pub confirmed_track_time_s: f64,
+    /// Confirmed tracks that never showed an aircraft, and per hour of the run.
+    pub false_tracks: u64,
+    pub false_tracks_per_hour: f64,
+    /// Σ over aircraft of (tracks that showed it − 1).
+    pub track_breaks: u64,
 }
 
 impl From<FusionMetrics> for FusionReport {
@@ -132,6 +144,13 @@ impl From<FusionMetrics> for FusionReport {
             merged_updates: m.merged_updates,
             aircraft_time_s: m.aircraft_time_s,
             split_time_s: m.split_time_s,
+            confirmed_tracks_per_aircraft: m.confirmed_tracks_per_aircraft,
+            false_track_time_s: m.false_track_time_s,
+            false_track_time_fraction: m.false_track_time_fraction,
+            confirmed_track_time_s: m.confirmed_track_time_s,
+            false_tracks: m.false_tracks,
+            false_tracks_per_hour: m.false_tracks_per_hour,
+            track_breaks: m.track_breaks,
         }
     }
 }

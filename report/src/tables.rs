@@ -139,6 +139,10 @@ pub fn fusion(out: &mut String, f: Option<&FusionBlock>) {
         "position RMSE",
         "completeness",
         "confirmed tracks",
+        "tracks per aircraft",
+        "false track-time",
+        "false tracks (per hour)",
+        "track breaks",
         "merged / confirmed updates",
     ];
     let rows: Vec<Vec<String>> = f.map_or_else(Vec::new, |f| {
@@ -166,6 +170,14 @@ pub fn fusion(out: &mut String, f: Option<&FusionBlock>) {
                 format!("{} m", num(m.rmse_m, 1)),
                 pct(m.completeness),
                 group_digits(m.confirmed_tracks),
+                num(m.confirmed_tracks_per_aircraft, 2),
+                pct(m.false_track_time_fraction),
+                format!(
+                    "{} ({})",
+                    group_digits(m.false_tracks),
+                    num(m.false_tracks_per_hour, 1)
+                ),
+                group_digits(m.track_breaks),
                 format!(
                     "{} / {}",
                     group_digits(m.merged_updates),

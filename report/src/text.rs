@@ -56,8 +56,16 @@ pub fn render_text(r: &Report) -> String {
     let f = &r.fusion;
     let _ = writeln!(
         s,
-        "fusion: {:>24} {:>12} {:>10} {:>9} {:>12} {:>7}",
-        "", "false merge", "split", "RMSE", "completeness", "tracks"
+        "fusion: {:>24} {:>12} {:>10} {:>9} {:>12} {:>7} {:>10} {:>11} {:>7}",
+        "",
+        "false merge",
+        "split",
+        "RMSE",
+        "completeness",
+        "tracks",
+        "per a/c",
+        "false time",
+        "breaks"
     );
     for (name, m) in [
         ("uncorrected + wide gate", &f.uncorrected_wide_gate),
@@ -66,13 +74,16 @@ pub fn render_text(r: &Report) -> String {
     ] {
         let _ = writeln!(
             s,
-            "        {:>24} {:>11.3}% {:>9.3}% {:>7.1} m {:>11.2}% {:>7}",
+            "        {:>24} {:>11.3}% {:>9.3}% {:>7.1} m {:>11.2}% {:>7} {:>10.2} {:>10.3}% {:>7}",
             name,
             100.0 * m.false_merge_rate,
             100.0 * m.split_rate,
             m.rmse_m,
             100.0 * m.completeness,
-            m.confirmed_tracks
+            m.confirmed_tracks,
+            m.confirmed_tracks_per_aircraft,
+            100.0 * m.false_track_time_fraction,
+            m.track_breaks
         );
     }
     let l = &r.latency_us;
