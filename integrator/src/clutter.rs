@@ -238,7 +238,7 @@ mod tests {
             for _ in 0..50 {
                 let (r, a): (f64, f64) = (
                     rng.random::<f64>().sqrt() * 100e3,
-                    rng.random::<f64>() * 6.283,
+                    rng.random::<f64>() * std::f64::consts::TAU,
                 );
                 let z = Vector2::new(r * a.sin(), r * a.cos());
                 e.observe_unclaimed(0, &z, 1 + k * scan_ns + rng.random_range(0..scan_ns));

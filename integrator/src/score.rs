@@ -10,7 +10,7 @@
 //! - a plot z of r fused with innovation ν, covariance S (the hypothesiser's; for a track
 //!   with several motion models, the mixture likelihood):
 //!   ΔL = ln P_D − ln β_FT(r, z) + ln N(ν; 0, S) + ΔL_codes
-//!      = ln P_D − ln β_FT − ln 2π − ½ (d² + ln |S|) + ΔL_codes,
+//!   = ln P_D − ln β_FT − ln 2π − ½ (d² + ln |S|) + ΔL_codes,
 //!   β_FT(r, z) the false-plot density of radar r at z per m² per scan ([`crate::clutter`]),
 //!   ΔL_codes the codes' evidence ([`crate::identity`]);
 //! - a scan of r that passed without a plot: ΔL = ln(1 − P_D). The k-th scan after r's last

@@ -432,7 +432,7 @@ impl Tracker {
                 (batch[a.plot].t_utc_ns, a.plot, a.track, nll)
             })
             .collect();
-        updates.sort_unstable_by(|a, b| (a.0, a.1, a.2).cmp(&(b.0, b.1, b.2)));
+        updates.sort_unstable_by_key(|u| (u.0, u.1, u.2));
         let mut taken = vec![false; batch.len()];
         let mut claimed = vec![false; batch.len()];
         for (_, i, track_id, nll) in updates {

@@ -7,7 +7,9 @@ use boresight_integrator::{
 };
 use boresight_scenario::Scenario;
 use boresight_simulator::SimulatedRun;
-use boresight_wire::{Correction, Plot, PlotCheck, PlotFlags, PlotRejection, RadarSet, Target, TargetStatus};
+use boresight_wire::{
+    Correction, Plot, PlotCheck, PlotFlags, PlotRejection, RadarSet, Target, TargetStatus,
+};
 use std::collections::BTreeMap;
 
 const REALISTIC: &str = include_str!("../../scenarios/realistic.toml");
@@ -93,10 +95,17 @@ fn confirmed(targets: &[Target]) -> impl Iterator<Item = &Target> {
 fn a_lone_false_plot_never_confirms() {
     let s = scenario(CLUTTER, |_| {});
     let run = SimulatedRun::of(&s);
-    let lone = *run.plots.iter().find(|p| is_false(p)).expect("a false plot");
+    let lone = *run
+        .plots
+        .iter()
+        .find(|p| is_false(p))
+        .expect("a false plot");
     let (out, st, _) = replay(&s, TrackerConfig::default(), &[lone]);
     assert_eq!(confirmed(&out).count(), 0);
-    assert_eq!((st.tracks_initiated, st.tracks_confirmed, st.tracks_deleted), (1, 0, 1));
+    assert_eq!(
+        (st.tracks_initiated, st.tracks_confirmed, st.tracks_deleted),
+        (1, 0, 1)
+    );
 }
 
 #[test]
@@ -205,14 +214,20 @@ fn a_mode_s_mismatch_forbids_the_pair_and_a_match_confirms_sooner() {
     plots[k].mode_s_address = own ^ 0x000F_0F0F;
     let (_, with, _) = replay(&s, TrackerConfig::default(), &plots);
     assert!(with.pairs_forbidden_by_codes >= 1, "{with:?}");
-    assert_eq!(with.tracks_initiated, 2, "the plot started a track of its own: {with:?}");
+    assert_eq!(
+        with.tracks_initiated, 2,
+        "the plot started a track of its own: {with:?}"
+    );
     let no_codes = TrackerConfig {
         use_codes: false,
         ..TrackerConfig::default()
     };
     let (_, without, _) = replay(&s, no_codes, &plots);
     assert_eq!(without.pairs_forbidden_by_codes, 0);
-    assert_eq!(without.tracks_initiated, 1, "by position alone it is the track's: {without:?}");
+    assert_eq!(
+        without.tracks_initiated, 1,
+        "by position alone it is the track's: {without:?}"
+    );
 
     // The match is evidence: the unaltered plots confirm the track at an earlier plot.
     let plots = one_aircraft(&s, 1);
@@ -227,7 +242,10 @@ fn a_mode_s_mismatch_forbids_the_pair_and_a_match_confirms_sooner() {
         use_codes: false,
         ..TrackerConfig::default()
     });
-    assert!(with_codes < position_only, "{with_codes} vs {position_only}");
+    assert!(
+        with_codes < position_only,
+        "{with_codes} vs {position_only}"
+    );
 }
 
 #[test]
