@@ -23,13 +23,11 @@
 use anyhow::{bail, Context as _};
 use boresight_calibrator::{Calibrator, CalibratorConfig};
 use boresight_geo::Stereographic;
-use boresight_integrator::corrector::{CentralCorrector, Corrector, UncorrectedCorrector};
+use boresight_integrator::corrector::Corrector;
 use boresight_integrator::measurement::{
     MeasurementModel, SiteModel, StereographicMeasurementModel,
 };
-use boresight_integrator::{
-    CorrectionConfig, CorrectionTable, FusionMetrics, GateConfig, Tracker, TrackerConfig,
-};
+use boresight_integrator::{CorrectionTable, FusionMetrics, GateConfig, Tracker, TrackerConfig};
 use boresight_scenario::Scenario;
 use boresight_wire::{Plot, PlotCheck, RadarSet, Target, TargetStatus};
 use serde::Serialize;
@@ -218,23 +216,14 @@ pub fn corrected_stream(
 /// One plot as boresight's tracker places it: the same corrector and measurement model
 /// (`Tracker::measure`), so Stone Soup gets the very z and R_xy boresight fuses.
 pub struct PlaneMeasurer {
-    corrector: Box<dyn Corrector>,
+    corrector: Box<dyn Corrector + Send + Sync>,
     model: StereographicMeasurementModel,
     sites: BTreeMap<u16, SiteModel>,
 }
 
 impl PlaneMeasurer {
     pub fn new(scenario: &Scenario, config: &TrackerConfig, plane: Stereographic) -> Self {
-        let corrector: Box<dyn Corrector> = match config.correction {
-            CorrectionConfig::Central {
-                unconverged_bias_sigma_rad,
-            } => Box::new(CentralCorrector {
-                unconverged_bias_sigma_rad,
-            }),
-            CorrectionConfig::Uncorrected { bias_sigma_rad } => {
-                Box::new(UncorrectedCorrector { bias_sigma_rad })
-            }
-        };
+        let corrector = config.corrector();
         let mut sites = scenario.sites();
         sites.sort_by_key(|s| s.id);
         let sites = sites
@@ -244,11 +233,7 @@ impl PlaneMeasurer {
             .collect();
         Self {
             corrector,
-            model: StereographicMeasurementModel {
-                plane,
-                assumed_altitude_m: config.assumed_altitude_m,
-                assumed_altitude_sigma_m: config.assumed_altitude_sigma_m,
-            },
+            model: config.measurement_model(plane),
             sites,
         }
     }

@@ -366,7 +366,8 @@ impl TrackerConfig {
         Ok(())
     }
 
-    pub(crate) fn corrector(&self) -> Box<dyn Corrector + Send + Sync> {
+    /// The corrector of this configuration (M7a, or none).
+    pub fn corrector(&self) -> Box<dyn Corrector + Send + Sync> {
         match self.correction {
             CorrectionConfig::Central {
                 unconverged_bias_sigma_rad,
@@ -376,6 +377,20 @@ impl TrackerConfig {
             CorrectionConfig::Uncorrected { bias_sigma_rad } => {
                 Box::new(UncorrectedCorrector { bias_sigma_rad })
             }
+        }
+    }
+
+    /// The measurement model of this configuration in the system plane `plane`: the tracker's,
+    /// and any outside tracker's that must see the same measurements.
+    pub fn measurement_model(
+        &self,
+        plane: boresight_geo::Stereographic,
+    ) -> crate::measurement::StereographicMeasurementModel {
+        crate::measurement::StereographicMeasurementModel {
+            plane,
+            assumed_altitude_m: self.assumed_altitude_m,
+            assumed_altitude_sigma_m: self.assumed_altitude_sigma_m,
+            flight_level_sigma_fraction: self.flight_level_sigma_fraction,
         }
     }
 

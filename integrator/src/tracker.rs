@@ -299,12 +299,7 @@ impl Tracker {
             turn_mean_s: config.turn_mean_duration_s,
         };
         Ok(Self {
-            model: StereographicMeasurementModel {
-                plane,
-                assumed_altitude_m: config.assumed_altitude_m,
-                assumed_altitude_sigma_m: config.assumed_altitude_sigma_m,
-                flight_level_sigma_fraction: config.flight_level_sigma_fraction,
-            },
+            model: config.measurement_model(plane),
             corrector: config.corrector(),
             predictor,
             updater: ImmKalmanUpdater,
