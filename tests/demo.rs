@@ -112,16 +112,14 @@ fn a_joint_demo_reports_the_range_and_time_estimates() {
         for key in JOINT_KEYS {
             assert!(radar.get(key).is_some(), "{key} missing in {radar}");
         }
-        // The default layout estimates the range and time offsets, not the gain.
-        assert!(
-            radar["estimated_range_gain_ppm"].is_null()
-                && radar["estimated_range_gain_sigma_ppm"].is_null()
-        );
+        // The default layout estimates the range offset and gain and the time offset.
         if radar["state"] != "unobservable" {
             for key in [
                 "estimated_range_bias_m",
                 "estimated_range_sigma_m",
                 "crlb_range_sigma_m",
+                "estimated_range_gain_ppm",
+                "estimated_range_gain_sigma_ppm",
             ] {
                 assert!(
                     radar[key].as_f64().is_some_and(f64::is_finite),

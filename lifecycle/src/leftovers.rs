@@ -26,6 +26,9 @@ pub fn owned_by(name: &str, prefix: &str, others: &[String]) -> bool {
     if prefix.is_empty() || others.iter().any(|o| name.starts_with(o.as_str())) {
         return false;
     }
+    if is_node_management_file(rest) {
+        return true;
+    }
     let (stem, suffix) = rest.split_once('.').unwrap_or((rest, ""));
     stem.chars()
         .next()
@@ -34,6 +37,25 @@ pub fn owned_by(name: &str, prefix: &str, others: &[String]) -> bool {
             .chars()
             .all(|c| c.is_ascii_digit() || ('a'..='f').contains(&c) || c == '_')
         && suffix
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
+}
+
+/// iceoryx2's per-prefix node management file, `<prefix>[_]<40 hex digits>_node.<version>.global_mgmt`
+/// (16 bytes in /dev/shm, left by every process of the prefix; seen with iceoryx2 0.10):
+/// `rest` is what follows the prefix.
+fn is_node_management_file(rest: &str) -> bool {
+    // The prefix may end with the separator itself (`pfx_`) or not (`pfx`).
+    let hash_and_tail = rest.strip_prefix('_').unwrap_or(rest);
+    let Some((hash, tail)) = hash_and_tail.split_once("_node.") else {
+        return false;
+    };
+    hash.len() == 40
+        && hash
+            .chars()
+            .all(|c| c.is_ascii_digit() || ('a'..='f').contains(&c))
+        && tail.ends_with(".global_mgmt")
+        && tail
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
 }
@@ -176,6 +198,33 @@ mod tests {
             0,
             "nothing left to remove"
         );
+    }
+
+    #[test]
+    fn the_node_management_file_of_a_prefix_is_its_own_and_not_a_longer_ones() {
+        let hash = "9204dd183d1c4d8e1ff592a30766ffa6765aa8b5";
+        let file = format!("zzA_{hash}_node.0_10_0.global_mgmt");
+        assert!(owned_by(&file, "zzA", &[]));
+        assert!(!owned_by(
+            &format!("zzAX_{hash}_node.0_10_0.global_mgmt"),
+            "zzA",
+            &[]
+        ));
+        assert!(!owned_by(
+            &format!("zzA_1_{hash}_node.0_10_0.global_mgmt"),
+            "zzA",
+            &[]
+        ));
+        assert!(!owned_by(
+            &format!("zzA_{}_node.0_10_0.global_mgmt", &hash[1..]),
+            "zzA",
+            &[]
+        ));
+        assert!(!owned_by(
+            &format!("zzA_{hash}_node.0_10_0.other"),
+            "zzA",
+            &[]
+        ));
     }
 
     #[test]
