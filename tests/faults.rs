@@ -1,4 +1,4 @@
-//! Faults against the real binary (issue 15; docs/architecture.md, "Faults"): paused
+//! Faults against the real binary (docs/architecture.md, "Faults"): paused
 //! processes, a publisher stopped mid-run, damaged recordings, sources that are no
 //! recordings, and numbers no run can use. Each test runs under its own prefix, reaps what
 //! it started and checks that nothing is left in shared memory. Assertions are on counts

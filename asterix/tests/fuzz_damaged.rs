@@ -1,4 +1,4 @@
-//! Every decoder and reader on 10,000 damaged inputs per format (issue 15, item 9):
+//! Every decoder and reader on 10,000 damaged inputs per format (a damaged recording or datagram must be a counted rejection, never a panic or a hang):
 //! valid CAT034 / CAT048 / CAT062 blocks, raw recordings, pcap and pcapng captures, each
 //! damaged by 1–5 mutations (bit flips, cuts, inserted and deleted octets, a LEN
 //! overwritten). Deterministic: proptest's runner with a fixed seed, no failure files.

@@ -425,7 +425,9 @@ fn run_stonesoup(
     parse_stonesoup_output(&output, &stream.plots)
 }
 
-/// Replace with the evaluator's own when it has them (issue 13, item 5): confirmed tracks per
+/// The bench's own track-time figures, written before the evaluator had its
+/// `confirmed_tracks_per_aircraft` and `false_track_time_*` (open: one of the two should serve
+/// both; they differ in where a life is cut and in the aircraft counted): confirmed tracks per
 /// aircraft, and the confirmed track-time matched to no aircraft. A track's confirmed life
 /// runs from its first `Confirmed` update to its `Deleted` one, cut at `stream_end_utc_ns`
 /// (the newest plot: a track still shown when the plots end is shown until then, whether

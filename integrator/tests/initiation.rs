@@ -1,4 +1,4 @@
-//! Track initiation and maintenance on the plots a real radar gives (issue 13): false plots,
+//! Track initiation and maintenance on the plots a real radar gives (docs/architecture.md, track initiation and deletion): false plots,
 //! primary-only plots, codes, bad plots. Plots from the simulator (fixed seeds), the
 //! scenarios of `scenarios/`.
 
