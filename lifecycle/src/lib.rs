@@ -7,12 +7,14 @@
 //!   reaped with `wait4` (exit status and CPU time, [`Exit`]); dropping it stops and reaps it.
 //! - [`last_json_line`]: how a role's result is found in its output.
 //! - [`unique_prefix`] and [`RunDir`]: the identity and the scratch directory of one run.
+//! - [`PrivateDir`]: a role's private state directory (0700, no symlinks, atomic writes).
 //! - [`remove_leftovers`]: the sweep of what iceoryx2 left under a run's prefix.
 //!
 //! Linux only (`PR_SET_PDEATHSIG`, `wait4`).
 
 mod leftovers;
 mod lock;
+mod private_dir;
 mod process;
 mod run_dir;
 
@@ -21,6 +23,7 @@ pub use leftovers::{
     find_leftovers, find_leftovers_in, remove_leftovers, remove_leftovers_in, ICEORYX2_DIRS,
 };
 pub use lock::{live_longer_prefixes, lock_path, PrefixLock};
+pub use private_dir::{PrivateDir, PrivateDirError};
 pub use process::{stop_all, CpuTimes, Exit, ManagedProcess, PARENT_GONE_EXIT_CODE, STOP_GRACE};
 pub use run_dir::{unique_prefix, RunDir};
 

@@ -23,12 +23,35 @@ pub struct RunDir {
 }
 
 impl RunDir {
+    /// Creates `path` (its parents as needed) as a private directory (0700, by `mkdir`, which
+    /// never follows a symlink). Something already at `path` (a killed earlier run's
+    /// directory) is removed first when it is this user's own real directory, and refused
+    /// otherwise (a symlink, a file, another user's directory).
     pub fn create(path: impl Into<PathBuf>) -> Result<Self, LifecycleError> {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
         let path = path.into();
-        std::fs::create_dir_all(&path).map_err(|source| LifecycleError::CreateRunDir {
+        let err = |source| LifecycleError::CreateRunDir {
             path: path.clone(),
             source,
-        })?;
+        };
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(err)?;
+        }
+        if let Ok(meta) = std::fs::symlink_metadata(&path) {
+            // SAFETY: geteuid(2) cannot fail.
+            let ours = meta.uid() == unsafe { libc::geteuid() };
+            if !meta.file_type().is_dir() || !ours {
+                return Err(err(std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    "something else (a symlink, a file or another user's directory) is there; not removed",
+                )));
+            }
+            std::fs::remove_dir_all(&path).map_err(err)?;
+        }
+        std::fs::DirBuilder::new()
+            .mode(0o700)
+            .create(&path)
+            .map_err(err)?;
         Ok(Self { path })
     }
 
@@ -60,6 +83,9 @@ mod tests {
         std::fs::create_dir_all(path.join("sub")).expect("sub dir");
         std::fs::write(path.join("sub/state.json"), "{}").expect("file");
         assert!(path.is_dir());
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o7777;
+        assert_eq!(mode, 0o700, "a run directory is private");
         drop(dir);
         assert!(!path.exists(), "{} is still there", path.display());
     }

@@ -11,7 +11,7 @@ use crate::correction::{Correction, CorrectionHeader};
 use crate::plot::{Plot, PlotBatchHeader, PlotsReady};
 use crate::radar::{RadarId, MAX_RADARS};
 use crate::target::{Target, TargetHeader, TargetsReady};
-use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
@@ -42,8 +42,10 @@ pub const TARGETS_READY_SERVICE: &str = "boresight/targets/ready";
 /// with these values; openers require at least them.
 pub mod qos {
     use super::MAX_RADARS;
-    /// One publisher per radar service, plus a spare for tools (replay, tests).
-    pub const PLOTS_MAX_PUBLISHERS: usize = 2;
+    /// Exactly one publisher per radar service: a second `publisher --radar N` on one
+    /// prefix is refused by iceoryx2 itself ([`ServiceError::SecondWriter`]), so two
+    /// writers can never interleave one radar's sequence numbers.
+    pub const PLOTS_MAX_PUBLISHERS: usize = 1;
     /// Calibrator, integrator, and room for tools (recorders, benchmarks).
     pub const MAX_SUBSCRIBERS: usize = 8;
     /// Processes that may hold a service open at once.
@@ -65,7 +67,9 @@ pub mod qos {
     pub const STALLED_RECEIVER_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
     /// How long the last batch of a stream waits for a full subscriber.
     pub const END_OF_STREAM_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
-    pub const CORRECTIONS_MAX_PUBLISHERS: usize = 2;
+    /// Exactly one calibrator per prefix: a second one is refused, so two correction
+    /// tables can never compete.
+    pub const CORRECTIONS_MAX_PUBLISHERS: usize = 1;
 }
 
 /// Errors of opening services or ports, with the iceoryx2 cause as text.
@@ -80,6 +84,10 @@ pub enum ServiceError {
         service: &'static str,
         cause: String,
     },
+    /// A service that must have one writer has one already (a second publisher of one
+    /// radar, a second calibrator on one prefix).
+    #[error("{what} is already running under this prefix (its service {service} allows one writer); stop it first, or use another --prefix")]
+    SecondWriter { what: String, service: &'static str },
     #[error("cannot create a port on {service}: {cause}")]
     Port {
         service: &'static str,
@@ -297,9 +305,15 @@ impl Services {
             .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
             .set_backpressure_handler(handler)
             .create()
-            .map_err(|e| ServiceError::Port {
-                service: PLOTS_SERVICE,
-                cause: format!("{e:?}"),
+            .map_err(|e| match e {
+                PublisherCreateError::ExceedsMaxSupportedPublishers => ServiceError::SecondWriter {
+                    what: format!("a publisher of {}", plots.name().as_str()),
+                    service: PLOTS_SERVICE,
+                },
+                e => ServiceError::Port {
+                    service: PLOTS_SERVICE,
+                    cause: format!("{e:?}"),
+                },
             })
     }
     pub fn plot_subscriber(&self, plots: &PlotService) -> Result<PlotSubscriber, ServiceError> {
@@ -317,9 +331,15 @@ impl Services {
             .publisher_builder()
             .initial_max_slice_len(MAX_RADARS)
             .create()
-            .map_err(|e| ServiceError::Port {
-                service: CORRECTIONS_SERVICE,
-                cause: format!("{e:?}"),
+            .map_err(|e| match e {
+                PublisherCreateError::ExceedsMaxSupportedPublishers => ServiceError::SecondWriter {
+                    what: "a calibrator".into(),
+                    service: CORRECTIONS_SERVICE,
+                },
+                e => ServiceError::Port {
+                    service: CORRECTIONS_SERVICE,
+                    cause: format!("{e:?}"),
+                },
             })
     }
     pub fn correction_subscriber(&self) -> Result<CorrectionSubscriber, ServiceError> {
