@@ -142,9 +142,14 @@ struct PublisherArgs {
 struct CalibratorArgs {
     #[command(flatten)]
     common: Common,
-    /// Persist the state here at every publication, and resume from it on start.
+    /// Persist the state here at every publication: a file in a private directory (created
+    /// 0700 when missing; a symlink or a directory others can enter is refused).
     #[arg(long)]
     state: Option<PathBuf>,
+    /// Continue from the state found at --state (without it, a state found there is an
+    /// error: a killed run's state is never resumed silently).
+    #[arg(long, requires = "state")]
+    resume: bool,
     /// The estimator whose value is published (both are always reported).
     #[arg(long, value_enum, default_value_t = EstimatorArg::Weighted)]
     estimator: EstimatorArg,
@@ -453,12 +458,14 @@ fn calibrator(args: CalibratorArgs) -> anyhow::Result<ExitCode> {
     let CalibratorArgs {
         common,
         state,
+        resume,
         estimator,
         publish_period_s,
     } = args;
     let (sites, origin) = radars_of(&common)?;
     let mut cfg = boresight_calibrator::CalibratorRoleConfig::new(&common.prefix, sites, origin);
     cfg.state_path = state;
+    cfg.resume = resume;
     if !(publish_period_s.is_finite() && publish_period_s > 0.0 && publish_period_s <= MAX_SECONDS)
     {
         anyhow::bail!(

@@ -79,6 +79,9 @@ pub struct PlannedProcess {
     pub stop_after: Option<Duration>,
 }
 
+/// The calibrator's state file, in the run's directory or in `[calibrator] state_dir`.
+pub const CALIBRATOR_STATE_FILE: &str = "calibrator-state.json";
+
 /// What a run starts and what it expects of it. Every process gets
 /// `ROLE --prefix P --json RADAR_ARGS` and then its own arguments; the calibrator also
 /// `--state FILE`, a file in the run's own directory (it persists its state as it would in
@@ -147,7 +150,7 @@ impl Plan {
         // The CLI checked `duration` (finite, at most 1e9 s); a bad value here stops nothing.
         let stop_publishers_after =
             duration.and_then(|d| Duration::try_from_secs_f64(d.max(0.0) + 5.0).ok());
-        Self::pipeline(
+        let plan = Self::pipeline(
             vec!["--config".into(), config_path.display().to_string()],
             mode,
             deployment
@@ -156,7 +159,17 @@ impl Plan {
                 .map(|r| (r.site.id, duration_args.clone())),
             stop_publishers_after,
             progress,
-        )
+        );
+        // [calibrator] state_dir: the state is kept there across runs, and a restart
+        // continues the registration from it (said in the calibrator's log and report).
+        match &deployment.calibrator_state_dir {
+            Some(dir) => plan.with_calibrator_args([
+                "--state".to_string(),
+                dir.join(CALIBRATOR_STATE_FILE).display().to_string(),
+                "--resume".to_string(),
+            ]),
+            None => plan,
+        }
     }
 
     /// The plan with `args` added to the calibrator's own arguments (`--estimator joint`).
@@ -188,7 +201,8 @@ impl Plan {
         ];
         args.extend(self.radar_args.iter().cloned());
         args.extend(planned.args.iter().cloned());
-        if planned.role == Role::Calibrator {
+        // Unless the deployment keeps the state elsewhere ([calibrator] state_dir).
+        if planned.role == Role::Calibrator && !planned.args.iter().any(|a| a == "--state") {
             args.extend(["--state".to_string(), state_file.to_string()]);
         }
         args
@@ -382,7 +396,7 @@ fn run_fleet(
     let run_dir = RunDir::in_temp(&format!("boresight-{prefix}"))?;
     let state = run_dir
         .path()
-        .join("calibrator-state.json")
+        .join(CALIBRATOR_STATE_FILE)
         .display()
         .to_string();
     let exe = std::env::current_exe().context("locating the boresight binary")?;
@@ -460,10 +474,17 @@ fn run_fleet(
                     .with_context(|| format!("{}'s result", c.name()))?,
             ),
             Role::Calibrator => {
-                calibrator = Some(
-                    serde_json::from_str::<CalibratorReport>(line)
-                        .context("calibrator's result")?,
-                );
+                let c = serde_json::from_str::<CalibratorReport>(line)
+                    .context("calibrator's result")?;
+                // The report's JSON carries it too; said here so a person sees it.
+                if c.state_write_failures > 0 {
+                    eprintln!(
+                        "launcher: the calibrator could not write its state {} times (last: {})",
+                        c.state_write_failures,
+                        c.state_last_error.as_deref().unwrap_or("unknown")
+                    );
+                }
+                calibrator = Some(c);
             }
             Role::Integrator => {
                 integrator = Some(

@@ -43,7 +43,8 @@ fn killed_calibrator_resumes_from_its_persisted_state() {
     // 300 s at 20 × real time: 15 s of wall time.
     let scenario = write(&dir, "s.toml", &short_scenario(300.0, 30, 20.0));
     let s = scenario.to_str().unwrap();
-    let state = dir.join("calibrator-state.json");
+    // In a private directory the calibrator creates (0700).
+    let state = dir.join("state").join("calibrator-state.json");
     let st = state.to_str().unwrap();
     let mut procs = Reaper(Vec::new());
     let calibrator = spawn(&[
@@ -107,6 +108,8 @@ fn killed_calibrator_resumes_from_its_persisted_state() {
         s,
         "--state",
         st,
+        // A state found is resumed only when asked.
+        "--resume",
         "--json",
         "--publish-period-s",
         "5",

@@ -622,3 +622,298 @@ fn a_second_run_on_a_prefix_is_refused_and_a_shorter_prefix_leaves_a_longer_ones
     sweep(&short);
     assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
 }
+
+// ---------------------------------------------------------------- one writer, private state
+
+/// Starts the binary with `args`, standard error collected.
+fn spawn_quiet(args: &[&str]) -> std::process::Child {
+    Command::new(bin())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start boresight")
+}
+
+/// Waits until `count()` is `want` (the process under test has created its port).
+fn wait_for(what: &str, want: usize, count: impl Fn() -> usize) {
+    let start = std::time::Instant::now();
+    while count() != want {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "{what}: {}",
+            count()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_second_publisher_of_a_radar_and_a_second_calibrator_are_refused() {
+    use iceoryx2::prelude::PortFactory;
+    let dir = scratch("writer");
+    let pfx = prefix("writer");
+    let scenario = write(&dir, "s.toml", &short_scenario(60.0, 5, 20.0));
+    let sc = scenario.to_str().unwrap();
+    let services = boresight_wire::Services::open(&pfx, "faults_test").expect("services");
+    let plots = services.plots(1).expect("plots service");
+    let publisher = [
+        "publisher",
+        "--prefix",
+        &pfx,
+        "--scenario",
+        sc,
+        "--radar",
+        "1",
+        "--wait-subscribers",
+        "1",
+        "--wait-timeout-s",
+        "60",
+    ];
+    let first_publisher = Collecting::new(spawn_quiet(&publisher));
+    // Whatever happens below, neither first process outlives the test.
+    struct KillOnDrop(Vec<i32>);
+    impl Drop for KillOnDrop {
+        fn drop(&mut self) {
+            for &pid in &self.0 {
+                // SAFETY: kill(2) on a process this test started (reaped by its Collecting).
+                unsafe { kill(pid, 9) };
+            }
+        }
+    }
+    let mut guard = KillOnDrop(vec![first_publisher.pid()]);
+    wait_for("the first publisher's port", 1, || {
+        plots.dynamic_config().number_of_publishers()
+    });
+    let second = run(&publisher, Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert!(!second.status.success(), "second publisher: {stderr}");
+    assert!(
+        stderr.contains("a publisher of boresight/plots/1 is already running"),
+        "{stderr}"
+    );
+    assert_eq!(plots.dynamic_config().number_of_publishers(), 1);
+
+    let calibrator = ["calibrator", "--prefix", &pfx, "--scenario", sc];
+    let first_calibrator = Collecting::new(spawn_quiet(&calibrator));
+    guard.0.push(first_calibrator.pid());
+    wait_for("the first calibrator's port", 1, || {
+        services.corrections.dynamic_config().number_of_publishers()
+    });
+    let second = run(&calibrator, Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert!(!second.status.success(), "second calibrator: {stderr}");
+    assert!(
+        stderr.contains("a calibrator is already running"),
+        "{stderr}"
+    );
+    for c in [&first_publisher, &first_calibrator] {
+        // SAFETY: kill(2) on a process this test started.
+        unsafe { kill(c.pid(), SIGTERM) };
+    }
+    let _ = first_publisher.finish(Duration::from_secs(30));
+    let _ = first_calibrator.finish(Duration::from_secs(30));
+    guard.0.clear();
+    drop(plots);
+    drop(services);
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+}
+
+/// `calibrator --state STATE EXTRA...` under its own prefix: must fail at start with one
+/// error line that says `expected` (before any radar is waited for).
+fn refused_state(test: &str, scenario: &Path, state: &Path, extra: &[&str], expected: &str) {
+    let pfx = prefix(test);
+    let mut args = vec![
+        "calibrator",
+        "--prefix",
+        &pfx,
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--state",
+        state.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    let out = run(&args, Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    sweep(&pfx);
+    assert_eq!(out.status.code(), Some(1), "{}: {stderr}", state.display());
+    assert!(stderr.contains(expected), "{}: {stderr}", state.display());
+    assert_eq!(stderr.trim().lines().count(), 1, "one error line: {stderr}");
+}
+
+#[test]
+fn the_calibrator_state_is_private_never_followed_through_a_symlink_and_never_resumed_silently() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("state");
+    let scenario = write(&dir, "s.toml", &short_scenario(60.0, 5, 20.0));
+    // A directory others can enter (the scratch directory itself, 0755).
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+    refused_state(
+        "st_open",
+        &scenario,
+        &dir.join("cal.json"),
+        &[],
+        "has mode 0755",
+    );
+    // A symlink planted at the state directory.
+    let private = dir.join("private");
+    std::fs::create_dir(&private).unwrap();
+    std::fs::set_permissions(&private, std::fs::Permissions::from_mode(0o700)).unwrap();
+    let link = dir.join("link");
+    std::os::unix::fs::symlink(&private, &link).unwrap();
+    refused_state(
+        "st_link",
+        &scenario,
+        &link.join("cal.json"),
+        &[],
+        "is a symlink",
+    );
+    // A symlink planted at the state file: refused, its target untouched.
+    let victim = dir.join("victim");
+    std::fs::write(&victim, "keep").unwrap();
+    std::os::unix::fs::symlink(&victim, private.join("cal.json")).unwrap();
+    refused_state(
+        "st_flink",
+        &scenario,
+        &private.join("cal.json"),
+        &["--resume"],
+        "is a symlink",
+    );
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+    std::fs::remove_file(private.join("cal.json")).unwrap();
+    // An unwritable state path (its directory would be below a regular file): at start.
+    refused_state(
+        "st_unwr",
+        &scenario,
+        &victim.join("state").join("cal.json"),
+        &[],
+        "Not a directory",
+    );
+    // A state left by an earlier (or a killed) run: not resumed without --resume.
+    let stale = private.join("cal.json");
+    std::fs::write(&stale, r#"{"epoch":7,"engine":{}}"#).unwrap();
+    std::fs::set_permissions(&stale, std::fs::Permissions::from_mode(0o600)).unwrap();
+    refused_state("st_stale", &scenario, &stale, &[], "pass --resume");
+    // A state others can read is not trusted either.
+    std::fs::set_permissions(&stale, std::fs::Permissions::from_mode(0o644)).unwrap();
+    refused_state("st_read", &scenario, &stale, &["--resume"], "has mode 0644");
+}
+
+#[test]
+fn a_state_write_that_fails_mid_run_is_logged_counted_and_the_corrections_go_on() {
+    let dir = scratch("stwrite");
+    let pfx = prefix("stwrite");
+    let scenario = write(&dir, "s.toml", &short_scenario(240.0, 10, 20.0));
+    let (collecting, _pid, _rx, reader) = spawn_watched(&[
+        "demo",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--json",
+        "--quiet",
+        "--prefix",
+        &pfx,
+    ]);
+    // The launcher keeps the state in its run's private directory.
+    let run_dir = std::env::temp_dir().join(format!("boresight-{pfx}"));
+    let state = run_dir.join("calibrator-state.json");
+    let start = std::time::Instant::now();
+    let epoch = || -> u64 {
+        std::fs::read_to_string(&state)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["epoch"].as_u64())
+            .unwrap_or(0)
+    };
+    while epoch() < 2 {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no state written"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // The directory is taken away and a file put in its place: every later write fails.
+    std::fs::remove_dir_all(&run_dir).expect("remove the run directory");
+    std::fs::write(&run_dir, "in the way").expect("a file in its place");
+    let out = collecting.finish(Duration::from_secs(120));
+    let stderr = reader.join().unwrap_or_default();
+    let _ = std::fs::remove_file(&run_dir);
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    assert!(out.status.success(), "{stderr}");
+    let r = json(&out.stdout);
+    let cal = &r["processes"]["calibrator"];
+    let failures = cal["state_write_failures"].as_u64().unwrap();
+    let published = cal["epochs_published"].as_u64().unwrap();
+    // 240 s at a 10 s period: ~24 publications, at least 2 before the failure.
+    assert!(failures >= 5, "{failures} failures of {published}: {cal}");
+    assert!(published > failures, "publications went on: {cal}");
+    assert!(
+        cal["state_last_error"]
+            .as_str()
+            .unwrap()
+            .contains("is not a directory"),
+        "{cal}"
+    );
+    assert_eq!(
+        stderr
+            .matches("the corrections are still published")
+            .count(),
+        1,
+        "logged once: {stderr}"
+    );
+    assert!(
+        stderr.contains("the calibrator could not write its state"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn the_deployment_s_state_dir_keeps_the_state_across_runs_and_a_restart_continues() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("keep");
+    let state_dir = dir.join("state");
+    let run_once = |n: usize| {
+        let (scenario, radars) = recordings(60.0);
+        let sources: Vec<String> = radars
+            .iter()
+            .enumerate()
+            .map(|(i, (blocks, _))| {
+                let path = dir.join(format!("run{n}-r{}.ast", i + 1));
+                std::fs::write(&path, blocks.concat()).expect("recording");
+                format!("file:{}", path.display())
+            })
+            .collect();
+        let text = format!(
+            "[calibrator]\nstate_dir = \"{}\"\n\n{}",
+            state_dir.display(),
+            deployment(&scenario, &sources)
+        );
+        let out = run_deployment(&format!("keep{n}"), &dir, &text);
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "run {n}: {stderr}");
+        (json(&out.stdout), stderr)
+    };
+    let (first, _) = run_once(1);
+    let cal = &first["processes"]["calibrator"];
+    assert_eq!(cal["resumed"], false, "{cal}");
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o7777;
+    assert_eq!(mode(&state_dir), 0o700);
+    let file = state_dir.join("calibrator-state.json");
+    assert_eq!(mode(&file), 0o600);
+    let samples_first = cal["samples_used"].as_u64().unwrap();
+    assert!(samples_first > 0, "{cal}");
+    // Later recordings (times after the first's): the registration continues.
+    std::thread::sleep(Duration::from_secs(1));
+    let (second, stderr) = run_once(2);
+    let cal = &second["processes"]["calibrator"];
+    assert_eq!(cal["resumed"], true, "{cal}");
+    assert!(stderr.contains("resuming from the state at"), "{stderr}");
+    assert!(
+        cal["samples_used"].as_u64().unwrap() > samples_first,
+        "samples continue from {samples_first}: {cal}"
+    );
+}

@@ -22,6 +22,12 @@
 //! scan_period_s = 4.0         # optional, default 4.0
 //! max_range_m = 250000.0      # optional, default 250 km
 //! reorder_window_s = 0.25     # optional, default 0.25 (see below)
+//!
+//! [calibrator]                # optional
+//! state_dir = "/var/lib/boresight"  # the calibrator's state is kept here across runs
+//!                             # (a private directory, created 0700 when missing; relative:
+//!                             # to the deployment file's folder) and a restart continues
+//!                             # the registration from it; without it each run starts afresh
 //! ```
 //!
 //! `source` is checked here for its scheme (`file:`, `pcap:`, `udp://`) and a non-empty
@@ -75,6 +81,8 @@ pub struct DeployedRadar {
 /// A validated deployment file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Deployment {
+    /// `[calibrator] state_dir`: where the calibrator's state is kept across runs.
+    pub calibrator_state_dir: Option<std::path::PathBuf>,
     /// Tangent point of the system plane (given, or the mean of the sites).
     pub origin: SystemOrigin,
     pub radars: Vec<DeployedRadar>,
@@ -84,8 +92,17 @@ pub struct Deployment {
 #[serde(deny_unknown_fields)]
 struct RawDeployment {
     #[serde(default)]
+    calibrator: Option<RawCalibrator>,
+    #[serde(default)]
     origin: Option<RawOrigin>,
     radar: Vec<RawRadar>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCalibrator {
+    #[serde(default)]
+    state_dir: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -128,6 +145,11 @@ impl Deployment {
         })?;
         let mut d = Self::from_toml_str(&text, &path.display().to_string())?;
         let dir = path.parent().unwrap_or(Path::new(""));
+        if let Some(state_dir) = &mut d.calibrator_state_dir {
+            if state_dir.is_relative() {
+                *state_dir = dir.join(&*state_dir);
+            }
+        }
         for r in &mut d.radars {
             for scheme in ["file:", "pcap:"] {
                 if let Some(rest) = r.source.strip_prefix(scheme) {
@@ -207,6 +229,13 @@ impl Validator<'_> {
                 format!("at most {MAX_RADARS} radars, got {}", raw.radar.len()),
             ));
         }
+        let calibrator_state_dir = match raw.calibrator.and_then(|c| c.state_dir) {
+            Some(d) if d.trim().is_empty() => {
+                return Err(self.err("calibrator.state_dir", "an empty path"))
+            }
+            Some(d) => Some(std::path::PathBuf::from(d)),
+            None => None,
+        };
         let mut radars = Vec::with_capacity(raw.radar.len());
         for (i, r) in raw.radar.into_iter().enumerate() {
             let radar = self.deployed_radar(i, r)?;
@@ -289,7 +318,11 @@ impl Validator<'_> {
                 ));
             }
         }
-        Ok(Deployment { origin, radars })
+        Ok(Deployment {
+            calibrator_state_dir,
+            origin,
+            radars,
+        })
     }
 
     fn deployed_radar(&self, i: usize, r: RawRadar) -> Result<DeployedRadar, ScenarioError> {

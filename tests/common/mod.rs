@@ -105,6 +105,10 @@ impl Collecting {
         Self { pid, rx }
     }
 
+    pub fn pid(&self) -> i32 {
+        self.pid
+    }
+
     pub fn finish(self, deadline: Duration) -> Output {
         match self.rx.recv_timeout(deadline) {
             Ok(out) => out.expect("collect output"),

@@ -6,11 +6,15 @@
 //! table published at a configured period of measurement time and whenever
 //! an estimate moves by more than a fraction of its σ, on a service whose
 //! history gives a late-joining subscriber the current table at once; the
-//! engine's whole state persisted atomically (temporary file + rename) at
-//! every publication, and resumed from on restart.
+//! engine's whole state persisted in a private directory, atomically and durably
+//! (temporary file + fsync + rename + fsync of the directory), at start (so an
+//! unwritable path fails at once) and at every publication (a failed write is
+//! logged, counted and retried; the corrections go on), and resumed from on a
+//! restart only when asked (`resume`), never silently.
 
 use crate::engine::{DecimatedLog, SampleLog};
 use crate::{Calibrator, CalibratorConfig, StateError};
+use boresight_lifecycle::{PrivateDir, PrivateDirError};
 use boresight_wire::consumer::{Delivery, IntakeEnd, IntakeStats, PlotIntake, PlotSink};
 use boresight_wire::services::{
     CorrectionPublisher, Notifier, ServiceError, Services, CORRECTIONS_SERVICE,
@@ -29,8 +33,12 @@ pub struct CalibratorRoleConfig {
     pub sites: Vec<RadarSite>,
     pub origin: SystemOrigin,
     pub engine: CalibratorConfig,
-    /// Where the state is persisted; resumed from when it exists.
+    /// Where the state is persisted, a file in a private directory ([`PrivateDir`]: created
+    /// 0700 when missing; a symlink, another user's or an open directory is refused).
     pub state_path: Option<PathBuf>,
+    /// Continue from a state found at `state_path`. Without it a state found there (a killed
+    /// run's, or an earlier run's) is an error at start: it is never resumed silently.
+    pub resume: bool,
     /// Publish at least this often, in measurement time.
     pub publish_period_s: f64,
     /// Publish also when an estimate moved by more than this fraction of its σ ...
@@ -49,6 +57,7 @@ impl CalibratorRoleConfig {
             origin,
             engine: CalibratorConfig::default(),
             state_path: None,
+            resume: false,
             publish_period_s: 10.0,
             publish_sigma_fraction: 0.5,
             min_publish_interval_s: 1.0,
@@ -69,6 +78,14 @@ pub enum CalibratorRoleError {
     ReadState { path: String, cause: String },
     #[error("cannot persist state to {path}: {cause}")]
     Persist { path: String, cause: String },
+    #[error("the calibrator state {path} cannot be used: {source}")]
+    StateDir {
+        path: String,
+        #[source]
+        source: PrivateDirError,
+    },
+    #[error("a calibrator state exists at {path} (epoch {epoch}, from an earlier or a killed run); pass --resume to continue from it (or set [calibrator] state_dir), or remove it to start afresh")]
+    StaleState { path: String, epoch: u64 },
     #[error("cannot publish corrections: {0}")]
     Publish(String),
 }
@@ -157,6 +174,16 @@ impl JointParametersReport {
 pub struct CalibratorReport {
     pub ended: String,
     pub resumed: bool,
+    /// The state file, when the state is persisted.
+    #[serde(default)]
+    pub state_path: Option<String>,
+    /// Writes of the state that failed (each logged, and retried at the next publication;
+    /// the corrections keep being published meanwhile).
+    #[serde(default)]
+    pub state_write_failures: u64,
+    /// The last failed write's error, when one failed.
+    #[serde(default)]
+    pub state_last_error: Option<String>,
     /// Per radar (id, samples used) when the process started: non-zero after a resume.
     pub samples_at_start: Vec<(u16, u64)>,
     pub epochs_published: u64,
@@ -249,7 +276,7 @@ struct Shell {
     engine: Calibrator,
     publisher: CorrectionPublisher,
     notifier: Notifier,
-    state_path: Option<PathBuf>,
+    state: Option<StateFile>,
     epoch: u64,
     epochs_published: u64,
     last_published_utc_ns: Option<i64>,
@@ -309,10 +336,121 @@ impl Shell {
             .push(EstimateHistoryEntry::of(&self.engine, self.epoch));
         self.last_published_utc_ns = Some(self.engine.now_utc_ns());
         self.last_table = table;
-        if let Some(path) = &self.state_path {
-            persist(path, &self.engine, self.epoch)?;
+        if let Some(state) = &mut self.state {
+            state.persist(&self.engine, self.epoch);
         }
         Ok(())
+    }
+}
+
+/// The persisted state's file in its private directory, and the count of failed writes.
+struct StateFile {
+    path: PathBuf,
+    dir_path: PathBuf,
+    name: String,
+    /// `None` after a failed write: reopened (and checked again) at the next attempt.
+    dir: Option<PrivateDir>,
+    failures: u64,
+    last_error: Option<String>,
+    failing: bool,
+}
+
+impl StateFile {
+    /// The state file at `path` (its directory opened, or created private).
+    fn open(path: &Path) -> Result<Self, CalibratorRoleError> {
+        let shown = path.display().to_string();
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .ok_or_else(|| CalibratorRoleError::ReadState {
+                path: shown.clone(),
+                cause: "not a file name".into(),
+            })?
+            .to_string();
+        let dir_path = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let dir = PrivateDir::open_or_create(&dir_path).map_err(|source| {
+            CalibratorRoleError::StateDir {
+                path: shown,
+                source,
+            }
+        })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            dir_path,
+            name,
+            dir: Some(dir),
+            failures: 0,
+            last_error: None,
+            failing: false,
+        })
+    }
+
+    fn read(&self) -> Result<Option<Vec<u8>>, CalibratorRoleError> {
+        let Some(dir) = &self.dir else {
+            return Ok(None);
+        };
+        dir.read(&self.name)
+            .map_err(|source| CalibratorRoleError::StateDir {
+                path: self.path.display().to_string(),
+                source,
+            })
+    }
+
+    /// Writes the state at once; an error is returned (the start fails on it).
+    fn write_now(&mut self, engine: &Calibrator, epoch: u64) -> Result<(), CalibratorRoleError> {
+        let text = state_text(engine, epoch).map_err(|cause| CalibratorRoleError::Persist {
+            path: self.path.display().to_string(),
+            cause,
+        })?;
+        let dir = match self.dir.take() {
+            Some(d) => d,
+            None => PrivateDir::open_or_create(&self.dir_path).map_err(|source| {
+                CalibratorRoleError::StateDir {
+                    path: self.path.display().to_string(),
+                    source,
+                }
+            })?,
+        };
+        let written = dir.write_atomic(&self.name, text.as_bytes());
+        match written {
+            Ok(()) => {
+                self.dir = Some(dir);
+                Ok(())
+            }
+            Err(source) => Err(CalibratorRoleError::StateDir {
+                path: self.path.display().to_string(),
+                source,
+            }),
+        }
+    }
+
+    /// A failed write never stops the corrections. It is logged (once per
+    /// run of failures, and when writes work again), counted, and retried at the next
+    /// publication with the directory opened and checked anew.
+    fn persist(&mut self, engine: &Calibrator, epoch: u64) {
+        match self.write_now(engine, epoch) {
+            Ok(()) => {
+                if self.failing {
+                    eprintln!(
+                        "calibrator: the state is written to {} again (after {} failed writes)",
+                        self.path.display(),
+                        self.failures
+                    );
+                }
+                self.failing = false;
+            }
+            Err(e) => {
+                self.failures += 1;
+                if !self.failing {
+                    eprintln!("calibrator: {e}; the corrections are still published, the write is retried at each publication");
+                }
+                self.failing = true;
+                self.last_error = Some(e.to_string());
+            }
+        }
     }
 }
 
@@ -358,40 +496,37 @@ struct Persisted {
     engine: serde_json::Value,
 }
 
-/// Writes the state atomically: a reader (or a restart) sees the old or the new file, never half of one.
-fn persist(path: &Path, engine: &Calibrator, epoch: u64) -> Result<(), CalibratorRoleError> {
-    let err = |cause: String| CalibratorRoleError::Persist {
-        path: path.display().to_string(),
-        cause,
-    };
-    let engine_json = engine.to_state_json().map_err(|e| err(e.to_string()))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&engine_json).map_err(|e| err(e.to_string()))?;
-    let text = serde_json::to_string(&Persisted {
+/// The persisted file's text: the engine's state and the epoch.
+fn state_text(engine: &Calibrator, epoch: u64) -> Result<String, String> {
+    let engine_json = engine.to_state_json().map_err(|e| e.to_string())?;
+    let value: serde_json::Value = serde_json::from_str(&engine_json).map_err(|e| e.to_string())?;
+    serde_json::to_string(&Persisted {
         epoch,
         engine: value,
     })
-    .map_err(|e| err(e.to_string()))?;
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| err(e.to_string()))?;
-    std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))?;
-    Ok(())
+    .map_err(|e| e.to_string())
 }
 
-fn load(cfg: &CalibratorRoleConfig) -> Result<(Calibrator, u64, bool), CalibratorRoleError> {
-    if let Some(path) = &cfg.state_path {
-        if path.exists() {
-            let shown = path.display().to_string();
-            let text =
-                std::fs::read_to_string(path).map_err(|e| CalibratorRoleError::ReadState {
-                    path: shown.clone(),
-                    cause: e.to_string(),
-                })?;
+/// The engine to start with: a new one, or (with `resume`) the persisted one. A state found
+/// without `resume` is refused ([`CalibratorRoleError::StaleState`]), never taken silently.
+fn load(
+    cfg: &CalibratorRoleConfig,
+    state: Option<&StateFile>,
+) -> Result<(Calibrator, u64, bool), CalibratorRoleError> {
+    if let Some(state) = state {
+        if let Some(bytes) = state.read()? {
+            let shown = state.path.display().to_string();
             let persisted: Persisted =
-                serde_json::from_str(&text).map_err(|e| CalibratorRoleError::Resume {
+                serde_json::from_slice(&bytes).map_err(|e| CalibratorRoleError::Resume {
                     path: shown.clone(),
                     source: StateError::Parse(e),
                 })?;
+            if !cfg.resume {
+                return Err(CalibratorRoleError::StaleState {
+                    path: shown,
+                    epoch: persisted.epoch,
+                });
+            }
             let engine = Calibrator::resume(
                 cfg.sites.clone(),
                 cfg.origin,
@@ -399,10 +534,20 @@ fn load(cfg: &CalibratorRoleConfig) -> Result<(Calibrator, u64, bool), Calibrato
                 &persisted.engine.to_string(),
             )
             .map_err(|source| CalibratorRoleError::Resume {
-                path: shown,
+                path: shown.clone(),
                 source,
             })?;
+            eprintln!(
+                "calibrator: resuming from the state at {shown} (epoch {})",
+                persisted.epoch
+            );
             return Ok((engine, persisted.epoch, true));
+        }
+        if cfg.resume {
+            eprintln!(
+                "calibrator: no state at {} yet; starting afresh",
+                state.path.display()
+            );
         }
     }
     Ok((
@@ -415,7 +560,12 @@ fn load(cfg: &CalibratorRoleConfig) -> Result<(Calibrator, u64, bool), Calibrato
 /// Runs the calibrator until every radar's stream ended, or SIGINT/SIGTERM.
 pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRoleError> {
     let started = Instant::now();
-    let (engine, epoch, resumed) = load(cfg)?;
+    let mut state = cfg.state_path.as_deref().map(StateFile::open).transpose()?;
+    let (engine, epoch, resumed) = load(cfg, state.as_ref())?;
+    // An unwritable state path fails here, at start, not at the first publication.
+    if let Some(state) = &mut state {
+        state.write_now(&engine, epoch)?;
+    }
     let samples_at_start: Vec<(u16, u64)> = engine
         .estimates()
         .iter()
@@ -447,7 +597,7 @@ pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRol
         engine,
         publisher,
         notifier,
-        state_path: cfg.state_path.clone(),
+        state,
         epoch,
         epochs_published: 0,
         last_published_utc_ns: None,
@@ -499,6 +649,9 @@ fn report(
             IntakeEnd::Terminated => "terminated".into(),
         },
         resumed,
+        state_path: shell.state.as_ref().map(|s| s.path.display().to_string()),
+        state_write_failures: shell.state.as_ref().map_or(0, |s| s.failures),
+        state_last_error: shell.state.as_ref().and_then(|s| s.last_error.clone()),
         samples_at_start: Vec::new(),
         epochs_published: shell.epochs_published,
         last_epoch: shell.epoch,
@@ -655,6 +808,9 @@ pub fn replay(
     Ok(CalibratorReport {
         ended: "all_streams_ended".into(),
         resumed: false,
+        state_path: None,
+        state_write_failures: 0,
+        state_last_error: None,
         samples_at_start: Vec::new(),
         epochs_published: epoch,
         last_epoch: epoch,
