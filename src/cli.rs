@@ -150,6 +150,10 @@ struct CalibratorArgs {
     /// error: a killed run's state is never resumed silently).
     #[arg(long, requires = "state")]
     resume: bool,
+    /// With --resume: the publishers start new streams (a new run, the state kept across
+    /// runs): the estimates continue, the plots' order check starts afresh.
+    #[arg(long, requires = "resume")]
+    new_streams: bool,
     /// The estimator whose value is published (both are always reported).
     #[arg(long, value_enum, default_value_t = EstimatorArg::Weighted)]
     estimator: EstimatorArg,
@@ -459,6 +463,7 @@ fn calibrator(args: CalibratorArgs) -> anyhow::Result<ExitCode> {
         common,
         state,
         resume,
+        new_streams,
         estimator,
         publish_period_s,
     } = args;
@@ -466,6 +471,7 @@ fn calibrator(args: CalibratorArgs) -> anyhow::Result<ExitCode> {
     let mut cfg = boresight_calibrator::CalibratorRoleConfig::new(&common.prefix, sites, origin);
     cfg.state_path = state;
     cfg.resume = resume;
+    cfg.new_streams = new_streams;
     if !(publish_period_s.is_finite() && publish_period_s > 0.0 && publish_period_s <= MAX_SECONDS)
     {
         anyhow::bail!(

@@ -167,6 +167,7 @@ impl Plan {
                 "--state".to_string(),
                 dir.join(CALIBRATOR_STATE_FILE).display().to_string(),
                 "--resume".to_string(),
+                "--new-streams".to_string(),
             ]),
             None => plan,
         }

@@ -116,16 +116,22 @@ fn plot_counts<'a>(
             counts.lost_in_sources += s.plots_lost();
             counts.bytes_skipped += s.bytes_skipped;
             counts.duplicates_dropped += s.duplicates;
+            counts.datagrams_dropped +=
+                s.datagrams_dropped_by_kernel + s.datagrams_dropped_in_queue;
         }
     }
     counts.lost = counts.lost_in_sources + counts.lost_unsent + counts.lost_in_transit;
     counts
 }
 
-/// Whether a run lost data: a plot lost anywhere, bytes of a recording skipped, or a
-/// publisher that ended before its source was exhausted (exit code 3).
+/// Whether a run lost data: a plot lost anywhere, bytes of a recording skipped, UDP
+/// datagrams dropped, or a publisher that ended before its source was exhausted (exit
+/// code 3).
 pub fn data_lost(p: &PlotCounts) -> bool {
-    p.lost > 0 || p.bytes_skipped > 0 || !p.publishers_terminated.is_empty()
+    p.lost > 0
+        || p.bytes_skipped > 0
+        || p.datagrams_dropped > 0
+        || !p.publishers_terminated.is_empty()
 }
 
 /// The report of `boresight run` (real sources): the demo's, without truth.

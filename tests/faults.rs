@@ -717,7 +717,11 @@ fn a_second_publisher_of_a_radar_and_a_second_calibrator_are_refused() {
     guard.0.clear();
     drop(plots);
     drop(services);
-    let leftovers = shm_leftovers(&pfx);
+    // iceoryx2 keeps the node management file of this test's own node; the sweep takes it.
+    let leftovers: Vec<_> = shm_leftovers(&pfx)
+        .into_iter()
+        .filter(|f| !f.ends_with(".global_mgmt"))
+        .collect();
     sweep(&pfx);
     assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
 }

@@ -38,6 +38,9 @@ pub struct PlotCounts {
     pub bytes_skipped: u64,
     /// Records seen twice at a source, dropped (not lost).
     pub duplicates_dropped: u64,
+    /// Datagrams of live UDP inputs dropped by the kernel or the receive queue (data lost,
+    /// their plots unknown).
+    pub datagrams_dropped: u64,
     /// Radars whose publisher ended before its source was exhausted.
     pub publishers_terminated: Vec<u16>,
     pub rejected: u64,

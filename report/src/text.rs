@@ -151,13 +151,20 @@ pub fn render_run_text(r: &RunReport) -> String {
 
 /// The loss breakdown, one line, when anything was lost or skipped (else nothing).
 pub fn losses(p: &crate::schema::PlotCounts) -> String {
-    if p.lost == 0 && p.bytes_skipped == 0 && p.publishers_terminated.is_empty() {
+    if p.lost == 0
+        && p.bytes_skipped == 0
+        && p.datagrams_dropped == 0
+        && p.publishers_terminated.is_empty()
+    {
         return String::new();
     }
     let mut line = format!(
         "LOST: {} in sources, {} never sent, {} in transit; {} bytes skipped",
         p.lost_in_sources, p.lost_unsent, p.lost_in_transit, p.bytes_skipped
     );
+    if p.datagrams_dropped > 0 {
+        line += &format!("; {} UDP datagrams dropped", p.datagrams_dropped);
+    }
     if !p.publishers_terminated.is_empty() {
         line += &format!(
             "; publishers ended early: radar {:?}",

@@ -39,6 +39,10 @@ pub struct CalibratorRoleConfig {
     /// Continue from a state found at `state_path`. Without it a state found there (a killed
     /// run's, or an earlier run's) is an error at start: it is never resumed silently.
     pub resume: bool,
+    /// With `resume`: the publishers start new streams (a new run of the pipeline, the
+    /// state kept across runs): the estimates continue, the plots' order check starts
+    /// afresh. Without it a resume continues the streams (a calibrator restarted mid-run).
+    pub new_streams: bool,
     /// Publish at least this often, in measurement time.
     pub publish_period_s: f64,
     /// Publish also when an estimate moved by more than this fraction of its σ ...
@@ -58,6 +62,7 @@ impl CalibratorRoleConfig {
             engine: CalibratorConfig::default(),
             state_path: None,
             resume: false,
+            new_streams: false,
             publish_period_s: 10.0,
             publish_sigma_fraction: 0.5,
             min_publish_interval_s: 1.0,
@@ -78,11 +83,10 @@ pub enum CalibratorRoleError {
     ReadState { path: String, cause: String },
     #[error("cannot persist state to {path}: {cause}")]
     Persist { path: String, cause: String },
-    #[error("the calibrator state {path} cannot be used: {source}")]
+    #[error("the calibrator state {path} cannot be used: {cause}")]
     StateDir {
         path: String,
-        #[source]
-        source: PrivateDirError,
+        cause: PrivateDirError,
     },
     #[error("a calibrator state exists at {path} (epoch {epoch}, from an earlier or a killed run); pass --resume to continue from it (or set [calibrator] state_dir), or remove it to start afresh")]
     StaleState { path: String, epoch: u64 },
@@ -374,7 +378,7 @@ impl StateFile {
         let dir = PrivateDir::open_or_create(&dir_path).map_err(|source| {
             CalibratorRoleError::StateDir {
                 path: shown,
-                source,
+                cause: source,
             }
         })?;
         Ok(Self {
@@ -395,7 +399,7 @@ impl StateFile {
         dir.read(&self.name)
             .map_err(|source| CalibratorRoleError::StateDir {
                 path: self.path.display().to_string(),
-                source,
+                cause: source,
             })
     }
 
@@ -410,7 +414,7 @@ impl StateFile {
             None => PrivateDir::open_or_create(&self.dir_path).map_err(|source| {
                 CalibratorRoleError::StateDir {
                     path: self.path.display().to_string(),
-                    source,
+                    cause: source,
                 }
             })?,
         };
@@ -422,7 +426,7 @@ impl StateFile {
             }
             Err(source) => Err(CalibratorRoleError::StateDir {
                 path: self.path.display().to_string(),
-                source,
+                cause: source,
             }),
         }
     }
@@ -572,17 +576,23 @@ pub fn run(cfg: &CalibratorRoleConfig) -> Result<CalibratorReport, CalibratorRol
         .map(|e| (e.radar_id, e.samples_used))
         .collect();
     let services = Services::open(&cfg.prefix, "calibrator")?;
-    // After a restart the check goes on where the persisted engine's input stopped.
-    let check = engine
-        .plot_check()
-        .map_err(|source| CalibratorRoleError::Resume {
-            path: cfg
-                .state_path
-                .as_deref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default(),
-            source,
-        })?;
+    // After a restart the check goes on where the persisted engine's input stopped; in a
+    // new run (new streams) it starts afresh.
+    let check = if cfg.new_streams {
+        Ok(PlotCheck::new(RadarSet::new(
+            cfg.sites.iter().map(|s| s.id),
+        )))
+    } else {
+        engine.plot_check()
+    };
+    let check = check.map_err(|source| CalibratorRoleError::Resume {
+        path: cfg
+            .state_path
+            .as_deref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default(),
+        source,
+    })?;
     let mut intake = PlotIntake::with_check(
         &services,
         check,

@@ -36,7 +36,7 @@ pub use input::{capture_error_kind, check_recording, now_utc_ns, DatagramInput, 
 pub use spec::{SourceSpec, UdpSpec};
 pub use stream::AsterixSource;
 pub(crate) use udp::sender as udp_sender;
-pub use udp::{UdpReceiver, RECEIVE_BUFFER_BYTES};
+pub use udp::{BoundUdp, UdpDrops, UdpOptions, UdpReceiver, QUEUE_DATAGRAMS, RECEIVE_BUFFER_BYTES};
 
 use crate::run::Batch;
 use boresight_wire::RadarId;
@@ -148,6 +148,13 @@ pub struct SourceStats {
     /// Records of this radar seen twice (same time, position and track number), dropped.
     #[serde(default)]
     pub duplicates: u64,
+    /// A live UDP input's datagrams dropped by the kernel (its receive buffer full:
+    /// `SO_RXQ_OVFL`) and by the queue behind the receive thread (full, or left queued when
+    /// the feed was stopped): data lost, their plots unknown.
+    #[serde(default)]
+    pub datagrams_dropped_by_kernel: u64,
+    #[serde(default)]
+    pub datagrams_dropped_in_queue: u64,
 }
 
 impl SourceStats {
@@ -239,6 +246,10 @@ impl RadarSource {
     /// Ends the stream (a live feed that is stopped): the plots still held, as the last
     /// batch. Later polls give `End(None)`.
     pub fn finish(&mut self) -> Option<Batch> {
+        if let DatagramInput::Udp(u) = &mut self.input {
+            let drops = u.close();
+            self.source.set_udp_drops(drops);
+        }
         self.source.finish()
     }
 
@@ -255,7 +266,11 @@ impl RadarSource {
             // The whole timeout for each read (not what is left of it): the socket's timeout
             // then stays as it is, with no system call to change it per datagram; a call
             // returns within twice the timeout.
-            match self.input.poll(timeout)? {
+            let polled = self.input.poll(timeout)?;
+            if let DatagramInput::Udp(u) = &self.input {
+                self.source.set_udp_drops(u.drops());
+            }
+            match polled {
                 InputPoll::Datagram {
                     payload,
                     capture_utc_ns,

@@ -113,6 +113,12 @@ impl AsterixSource {
         &self.stats
     }
 
+    /// The live input's drop counts so far ([`super::UdpDrops`]).
+    pub fn set_udp_drops(&mut self, drops: super::UdpDrops) {
+        self.stats.datagrams_dropped_by_kernel = drops.by_kernel;
+        self.stats.datagrams_dropped_in_queue = drops.in_queue;
+    }
+
     /// Counts something the input skipped (a packet that is not UDP, a damaged file), with
     /// the octets of the recording it skipped (resynchronisation), if any.
     pub fn skip(&mut self, reason: &'static str, detail: &str, bytes: u64) {
