@@ -173,10 +173,16 @@ fn a_publisher_terminated_mid_run_is_data_lost() {
 /// `YYYY-MM-DDTHH:MM:SSZ` of now, so a recording's times of day resolve unambiguously near
 /// the system clock (a file carries no date).
 fn now_rfc3339() -> String {
+    rfc3339_from_now(0)
+}
+
+/// `YYYY-MM-DDTHH:MM:SSZ` of now + `offset_s`.
+fn rfc3339_from_now(offset_s: i64) -> String {
     let s = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .expect("clock")
-        .as_secs() as i64;
+        .as_secs() as i64
+        + offset_s;
     let (days, sod) = (s.div_euclid(86_400), s.rem_euclid(86_400));
     // Civil from days (H. Hinnant's algorithm).
     let z = days + 719_468;
@@ -202,9 +208,19 @@ type Recording = (Vec<Vec<u8>>, u64);
 /// A scenario starting now; its radars' plots as CAT048 blocks of up to 8 records each
 /// (SAC 0, SIC = radar id), per radar, and the number of records.
 fn recordings(seconds: f64) -> (boresight_scenario::Scenario, Vec<Recording>) {
+    recordings_from(seconds, 0)
+}
+
+/// As [`recordings`], starting `offset_s` after now.
+fn recordings_from(seconds: f64, offset_s: i64) -> (boresight_scenario::Scenario, Vec<Recording>) {
+    let start = if offset_s == 0 {
+        now_rfc3339()
+    } else {
+        rfc3339_from_now(offset_s)
+    };
     let text = short_scenario(seconds, 10, 0.0).replace(
         "start_utc = 2026-06-01T11:58:00Z",
-        &format!("start_utc = {}", now_rfc3339()),
+        &format!("start_utc = {start}"),
     );
     let scenario =
         boresight_scenario::Scenario::from_toml_str(&text, "faults scenario").expect("scenario");
@@ -726,8 +742,8 @@ fn a_second_publisher_of_a_radar_and_a_second_calibrator_are_refused() {
     assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
 }
 
-/// `calibrator --state STATE EXTRA...` under its own prefix: must fail at start with one
-/// error line that says `expected` (before any radar is waited for).
+/// `calibrator --state STATE EXTRA...` under its own prefix: must fail at start (exit 2,
+/// as every error of the command line or of the files it names) with one error line that says `expected` (before any radar is waited for).
 fn refused_state(test: &str, scenario: &Path, state: &Path, extra: &[&str], expected: &str) {
     let pfx = prefix(test);
     let mut args = vec![
@@ -743,7 +759,7 @@ fn refused_state(test: &str, scenario: &Path, state: &Path, extra: &[&str], expe
     let out = run(&args, Duration::from_secs(60));
     let stderr = String::from_utf8_lossy(&out.stderr);
     sweep(&pfx);
-    assert_eq!(out.status.code(), Some(1), "{}: {stderr}", state.display());
+    assert_eq!(out.status.code(), Some(2), "{}: {stderr}", state.display());
     assert!(stderr.contains(expected), "{}: {stderr}", state.display());
     assert_eq!(stderr.trim().lines().count(), 1, "one error line: {stderr}");
 }
@@ -881,7 +897,8 @@ fn the_deployment_s_state_dir_keeps_the_state_across_runs_and_a_restart_continue
     let dir = scratch("keep");
     let state_dir = dir.join("state");
     let run_once = |n: usize| {
-        let (scenario, radars) = recordings(60.0);
+        // The second run's recording follows the first's (60 s later).
+        let (scenario, radars) = recordings_from(60.0, 60 * (n as i64 - 1));
         let sources: Vec<String> = radars
             .iter()
             .enumerate()
@@ -910,8 +927,7 @@ fn the_deployment_s_state_dir_keeps_the_state_across_runs_and_a_restart_continue
     assert_eq!(mode(&file), 0o600);
     let samples_first = cal["samples_used"].as_u64().unwrap();
     assert!(samples_first > 0, "{cal}");
-    // Later recordings (times after the first's): the registration continues.
-    std::thread::sleep(Duration::from_secs(1));
+    // A later recording: the registration continues.
     let (second, stderr) = run_once(2);
     let cal = &second["processes"]["calibrator"];
     assert_eq!(cal["resumed"], true, "{cal}");
