@@ -142,6 +142,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             scan_window_ns: (1.5 * longest * 1e9) as i64,
         },
     )?;
+    if let (Some(a), Some(t0), Some(t1)) = (value("--trace"), value("--from"), value("--to")) {
+        let first = targets.iter().map(|t| t.time_utc_ns).min().unwrap_or(0);
+        for t in &targets {
+            let ts = (t.time_utc_ns - first) as f64 * 1e-9;
+            if t.newest_plot_truth_id == a as u64 && ts >= t0 && ts <= t1 {
+                let truth = run.position(a as u64, t.time_utc_ns);
+                eprintln!(
+                    "{ts:.2} track {} st {} radar {} n {} err {:?} v ({:.0},{:.0}) alt {:.0}",
+                    t.track_id,
+                    t.status,
+                    t.newest_plot_radar_id,
+                    t.plot_count,
+                    truth.map(|p| ((t.x_m - p.x_m) as i64, (t.y_m - p.y_m) as i64)),
+                    t.vx_mps,
+                    t.vy_mps,
+                    t.altitude_m
+                );
+            }
+        }
+    }
+    if flag("--breaks") {
+        print_breaks(&targets);
+    }
     let s = tracker.stats();
     println!(
         "{{\"scenario\":{path:?},\"plots\":{},\"aircraft\":{},\"confirmed_tracks\":{},\"tracks_per_aircraft\":{:.3},\"false_track_time_fraction\":{:.5},\"false_tracks\":{},\"false_tracks_per_hour\":{:.2},\"track_breaks\":{},\"completeness\":{:.4},\"false_merge_rate\":{:.5},\"split_rate\":{:.5},\"rmse_m\":{:.1},\"tracks_initiated\":{},\"plots_rejected\":{},\"ns_per_plot\":{:.0}}}",
@@ -162,4 +185,61 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         wall * 1e9 / plots.len().max(1) as f64,
     );
     Ok(())
+}
+
+/// Per aircraft shown by more than one track: each track's plots of it (first, last, count)
+/// and how the track ended.
+fn print_breaks(targets: &[boresight_wire::Target]) {
+    use boresight_wire::TargetStatus;
+    use std::collections::BTreeMap;
+    // (aircraft, track) -> (first, last, n, confirmed-first)
+    let mut per: BTreeMap<(u64, u64), (i64, i64, u32)> = BTreeMap::new();
+    let mut end: BTreeMap<u64, (i64, u32, u32)> = BTreeMap::new();
+    let mut conf: BTreeMap<u64, i64> = BTreeMap::new();
+    let mut mix: BTreeMap<u64, BTreeMap<u64, u32>> = BTreeMap::new();
+    for t in targets {
+        if t.status == TargetStatus::Deleted as u8 {
+            end.insert(t.track_id, (t.time_utc_ns, t.plot_count, t.mode_s_address));
+            continue;
+        }
+        if t.status == TargetStatus::Confirmed as u8 {
+            conf.entry(t.track_id).or_insert(t.time_utc_ns);
+        }
+        *mix.entry(t.track_id)
+            .or_default()
+            .entry(t.newest_plot_truth_id)
+            .or_default() += 1;
+        if t.newest_plot_truth_id == 0 {
+            continue;
+        }
+        let e = per.entry((t.newest_plot_truth_id, t.track_id)).or_insert((
+            t.time_utc_ns,
+            t.time_utc_ns,
+            0,
+        ));
+        e.1 = t.time_utc_ns;
+        e.2 += 1;
+    }
+    let mut by_aircraft: BTreeMap<u64, Vec<(u64, (i64, i64, u32))>> = BTreeMap::new();
+    for ((a, k), v) in per {
+        if conf.contains_key(&k) {
+            by_aircraft.entry(a).or_default().push((k, v));
+        }
+    }
+    let t0 = targets.iter().map(|t| t.time_utc_ns).min().unwrap_or(0);
+    let s = |t: i64| (t - t0) as f64 * 1e-9;
+    for (a, tracks) in by_aircraft.iter().filter(|(_, v)| v.len() > 1) {
+        eprintln!("aircraft {a}:");
+        for (k, (f, l, n)) in tracks {
+            let e = end.get(k);
+            eprintln!(
+                "  track {k}: plots {:.1}..{:.1} s n={n} confirmed {:.1} deleted {:?} mix {:?}",
+                s(*f),
+                s(*l),
+                conf.get(k).map_or(f64::NAN, |c| s(*c)),
+                e.map(|e| (s(e.0), e.1, format!("{:06x}", e.2))),
+                mix.get(k)
+            );
+        }
+    }
 }

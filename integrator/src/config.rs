@@ -71,6 +71,9 @@ pub struct ScoreConfig {
     /// Mode 3/A code that equals the track's (with `use_codes`).
     pub mode_s_match_llr: f64,
     pub mode_3a_match_llr: f64,
+    /// What a Mode 3/A code different from the track's costs a plot without an agreeing Mode S
+    /// address (a squawk is changed in flight: weak evidence, not a veto; [`crate::identity`]).
+    pub mode_3a_change_llr: f64,
 }
 
 /// The false-plot density β_FT (per m², per scan of a radar) the score is computed against.
@@ -126,6 +129,10 @@ pub struct TrackerConfig {
     /// σ of a track's altitude when it places a plot without a flight level, metres
     /// ([`crate::measurement`]).
     pub track_altitude_sigma_m: f64,
+    /// A tentative track about to be confirmed whose position is within this squared
+    /// Mahalanobis distance of a confirmed track's prediction (the two position covariances
+    /// summed) is a second track of that aircraft and is dropped instead.
+    pub duplicate_gate_d2: f64,
     /// Largest distance from a track's predicted position at which it may take a plot, metres:
     /// a gate that would reach further (a vague young track) is cut at this circle. Also the
     /// base radius of spatial-index queries.
@@ -207,6 +214,8 @@ impl TrackerConfig {
             clutter: ClutterConfig::default(),
             use_codes: true,
             track_altitude_sigma_m: 300.0,
+            // χ²₂ at 99.9 %.
+            duplicate_gate_d2: 13.8,
             max_gate_radius_m: 10_000.0,
             reindex_distance_m: 1_000.0,
             grid_cell_m: 5_000.0,
@@ -320,6 +329,7 @@ impl TrackerConfig {
         positive(sc.confirmed_delete_drop, "confirmed_delete_drop")?;
         non_negative(sc.mode_s_match_llr, "mode_s_match_llr")?;
         non_negative(sc.mode_3a_match_llr, "mode_3a_match_llr")?;
+        non_negative(sc.mode_3a_change_llr, "mode_3a_change_llr")?;
         if sc.max_tentative_scans == 0 || sc.max_tentative_scans > 64 {
             return Err(ConfigError::NotPositive {
                 name: "max_tentative_scans (1..=64)",
@@ -341,6 +351,7 @@ impl TrackerConfig {
             }
         }
         non_negative(self.track_altitude_sigma_m, "track_altitude_sigma_m")?;
+        non_negative(self.duplicate_gate_d2, "duplicate_gate_d2")?;
         if self.delete_after_missed_scans == 0 {
             return Err(ConfigError::NotPositive {
                 name: "delete_after_missed_scans",
@@ -427,6 +438,9 @@ impl Default for ScoreConfig {
             mode_s_match_llr: 9.0,
             // ≈ ln 50: codes repeat (7000, 2000, …) across aircraft.
             mode_3a_match_llr: 4.0,
+            // ≈ ln 20: squawk changes are rare per scan, but a plot of another aircraft at the
+            // track's position (with its own code) is rarer still on a tight gate.
+            mode_3a_change_llr: 3.0,
         }
     }
 }

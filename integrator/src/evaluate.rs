@@ -32,10 +32,11 @@
 //!
 //! - **Run end** E: the time of the newest non-`Deleted` update (nothing after the last plot
 //!   is observed; a track's deletion after E is cut at E).
-//! - **Confirmed track-time**: Σ over tracks of their confirmed life ∩ (−∞, E + W), a track
-//!   never deleted ending at its last update + W.
+//! - **Confirmed track-time**: Σ over tracks of their confirmed life ∩ (−∞, E + W), cut at
+//!   the track's last update + W (a track coasting without plots for longer than W, deleted
+//!   or not, counts only up to then).
 //! - **False track-time**: the part of the confirmed track-time during which the track shows
-//!   no aircraft (false plots feeding it, or coasting after its aircraft was lost);
+//!   no aircraft (false plots feeding it, or plots of no aircraft after its own was lost);
 //!   **false track-time fraction** = false / confirmed track-time.
 //! - **False tracks**: confirmed tracks that show no aircraft at any time of their confirmed
 //!   life; **per hour** of the run's span (first to last update).
@@ -649,6 +650,90 @@ mod tests {
         assert!((m.split_rate - 11.0 / 40.0).abs() < 1e-12);
         assert!((m.completeness - 1.0).abs() < 1e-12);
         assert_eq!(m.confirmed_tracks, 2);
+    }
+
+    #[test]
+    fn false_track_time_tracks_per_aircraft_and_breaks_have_known_values() {
+        // Aircraft 1 on [0, 100). Track 1 shows it from 0 (plots every 4 s to 40), deleted at
+        // 42; track 2 takes over from 48 (plots every 4 s to 96, never deleted: its life ends
+        // at its last update + W = 101); track 3 is fed by false plots (truth 0) at 10, 14, 18
+        // and deleted at 20.
+        let mut targets = Vec::new();
+        let mut seq = 0;
+        let mut next = || {
+            seq += 1;
+            seq
+        };
+        for t in (0..=40).step_by(4) {
+            targets.push(upd(1, t, next(), 1, C, 0.0));
+        }
+        targets.push(upd(1, 42, 11, 1, D, 0.0));
+        for t in [10, 14, 18] {
+            targets.push(upd(3, t, next(), 0, C, 0.0));
+        }
+        targets.push(upd(3, 20, 14, 0, D, 0.0));
+        for t in (48..=96).step_by(4) {
+            targets.push(upd(2, t, next(), 1, C, 0.0));
+        }
+        targets.sort_by_key(|t| t.time_utc_ns);
+        let life = [TruthInterval {
+            truth_id: 1,
+            start_utc_ns: 0,
+            end_utc_ns: 100 * S,
+        }];
+        let m = evaluate(&targets, truth_at_zero, &life, &W).unwrap();
+        assert_eq!(m.confirmed_tracks, 3);
+        assert!((m.confirmed_tracks_per_aircraft - 3.0).abs() < 1e-12);
+        // Two tracks ever showed aircraft 1: one break.
+        assert_eq!(m.track_breaks, 1);
+        // Confirmed track-time: [0, 42) + [48, 101) + [10, 20) = 42 + 53 + 10 s; track 3's
+        // 10 s show no aircraft.
+        assert!((m.confirmed_track_time_s - 105.0).abs() < 1e-9, "{m:?}");
+        assert!((m.false_track_time_s - 10.0).abs() < 1e-9, "{m:?}");
+        assert!((m.false_track_time_fraction - 10.0 / 105.0).abs() < 1e-12);
+        // One false track in a run of 96 s (first to last update).
+        assert_eq!(m.false_tracks, 1);
+        assert!((m.run_span_s - 96.0).abs() < 1e-9);
+        assert!((m.false_tracks_per_hour - 3600.0 / 96.0).abs() < 1e-9);
+        // Track 1 coasting: drop its plots after 20 s (deleted at 42 as before). Its life is cut
+        // at its last update + W = 25 s (the coasting after that counts neither as confirmed
+        // nor as false time), and it showed the aircraft all that time.
+        let coasting: Vec<Target> = targets
+            .iter()
+            .copied()
+            .filter(|t| t.track_id != 1 || t.time_utc_ns <= 20 * S || t.status == D as u8)
+            .collect();
+        let m = evaluate(&coasting, truth_at_zero, &life, &W).unwrap();
+        assert!(
+            (m.confirmed_track_time_s - (25.0 + 53.0 + 10.0)).abs() < 1e-9,
+            "{m:?}"
+        );
+        assert!((m.false_track_time_s - 10.0).abs() < 1e-9, "{m:?}");
+        assert_eq!(m.false_tracks, 1);
+        assert_eq!(m.track_breaks, 1);
+    }
+
+    #[test]
+    fn one_track_per_aircraft_and_no_aircraft() {
+        // Two aircraft, one track each: 1.0 per aircraft, no breaks, no false time.
+        let mut targets = Vec::new();
+        for (k, t) in (0..20).step_by(4).enumerate() {
+            targets.push(upd(1, t, 2 * k as u64, 1, C, 0.0));
+            targets.push(upd(2, t, 2 * k as u64 + 1, 2, C, 0.0));
+        }
+        let life = [1, 2].map(|id| TruthInterval {
+            truth_id: id,
+            start_utc_ns: 0,
+            end_utc_ns: 20 * S,
+        });
+        let m = evaluate(&targets, truth_at_zero, &life, &W).unwrap();
+        assert_eq!(m.confirmed_tracks_per_aircraft, 1.0);
+        assert_eq!((m.track_breaks, m.false_tracks), (0, 0));
+        assert_eq!(m.false_track_time_s, 0.0);
+        // No aircraft listed: the per-aircraft rate is 0, the false track counted.
+        let m = evaluate(&targets[..1], truth_at_zero, &[], &W).unwrap();
+        assert_eq!(m.confirmed_tracks_per_aircraft, 0.0);
+        assert_eq!(m.confirmed_tracks, 1);
     }
 
     #[test]

@@ -31,10 +31,16 @@ pub trait IdentityAid {
 
 /// Mode S address and Mode 3/A code compared where both sides have one:
 ///
-/// - either disagrees → [`IdentityEvidence::Forbidden`];
-/// - ΔL_codes = [a = a_track] L_S + [c = c_track] L_A, with L_S = `mode_s_match_llr` ≈ ln of
-///   P(same address | same aircraft) / P(same address | another aircraft or a false plot),
-///   L_A the same for a Mode 3/A code (smaller: codes repeat across aircraft).
+/// - the Mode S addresses disagree → [`IdentityEvidence::Forbidden`] (an address is the
+///   airframe's, it does not change in flight);
+/// - ΔL_codes = [a = a_track] L_S + [c = c_track] L_A − [c ≠ c_track] L_A′, with
+///   L_S = `mode_s_match_llr` ≈ ln of P(same address | same aircraft) / P(same address |
+///   another aircraft or a false plot), L_A the same for a Mode 3/A code (smaller: codes
+///   repeat across aircraft), L_A′ = `mode_3a_change_llr` what a different Mode 3/A code
+///   costs. A Mode 3/A code is changed in flight (a new squawk from the controller), so a
+///   different one is weak evidence, never a veto: a plot that fits the track well still
+///   joins it, and with an agreeing Mode S address the change costs nothing (the address
+///   wins).
 ///
 /// The associator's cost is −2 ln L, so a match lowers the pair's cost by 2 ΔL_codes
 /// ([`CodeAid::apply`]), and the track score gains ΔL_codes ([`crate::score`]).
@@ -42,22 +48,26 @@ pub trait IdentityAid {
 pub struct CodeAid {
     pub mode_s_match_llr: f64,
     pub mode_3a_match_llr: f64,
+    pub mode_3a_change_llr: f64,
 }
 
 impl IdentityAid for CodeAid {
     fn assess(&self, plot: &PlotOrigin, track: &TrackIdentity) -> IdentityEvidence {
         let mut llr = 0.0;
+        let mut same_address = false;
         if let (Some(a), Some(b)) = (plot.mode_s_address, track.mode_s_address) {
             if a != b {
                 return IdentityEvidence::Forbidden;
             }
             llr += self.mode_s_match_llr;
+            same_address = true;
         }
         if let (Some(a), Some(b)) = (plot.mode_3a, track.mode_3a) {
-            if a != b {
-                return IdentityEvidence::Forbidden;
+            if a == b {
+                llr += self.mode_3a_match_llr;
+            } else if !same_address {
+                llr -= self.mode_3a_change_llr;
             }
-            llr += self.mode_3a_match_llr;
         }
         IdentityEvidence::Llr(llr)
     }
@@ -105,10 +115,11 @@ mod tests {
     const AID: CodeAid = CodeAid {
         mode_s_match_llr: 9.0,
         mode_3a_match_llr: 4.0,
+        mode_3a_change_llr: 3.0,
     };
 
     #[test]
-    fn a_disagreeing_code_forbids_an_agreeing_one_adds_evidence() {
+    fn a_disagreeing_address_forbids_an_agreeing_code_adds_evidence() {
         let track = TrackIdentity {
             mode_s_address: Some(0x3C6589),
             mode_3a: Some(0o1234),
@@ -121,9 +132,15 @@ mod tests {
             AID.assess(&plot(Some(0x3C658A), Some(0o1234)), &track),
             IdentityEvidence::Forbidden
         );
+        // A new squawk: weak evidence against without an address, nothing against with an
+        // agreeing one.
         assert_eq!(
             AID.assess(&plot(None, Some(0o7000)), &track),
-            IdentityEvidence::Forbidden
+            IdentityEvidence::Llr(-3.0)
+        );
+        assert_eq!(
+            AID.assess(&plot(Some(0x3C6589), Some(0o7000)), &track),
+            IdentityEvidence::Llr(9.0)
         );
         // A primary-only plot, or a track without codes: nothing to compare.
         assert_eq!(

@@ -134,6 +134,33 @@ impl TrackScore {
         self.max_llr = self.max_llr.max(self.llr);
     }
 
+    /// Forgets the radars that, by `t_utc_ns` (a newer plot of another radar), have missed
+    /// `max_misses` scans in a row: they are taken not to see the track (out of coverage, the
+    /// beam blocked), so their misses are no evidence against it. Without this, a radar that
+    /// stopped seeing the aircraft long ago would count its capped misses at once in
+    /// [`Self::due_below_utc_ns`], leaving the other radars a budget of a miss or two before
+    /// a healthy track is deleted. Its next plot, if any, starts its count afresh.
+    pub fn retire_lost_radars(
+        &mut self,
+        t_utc_ns: i64,
+        scan_ns_of: impl Fn(usize) -> i64,
+        th: &ScoreThresholds,
+    ) {
+        for (r, last) in self.last_plot_utc_ns.iter_mut().enumerate() {
+            if *last == i64::MIN || t_utc_ns <= *last {
+                continue;
+            }
+            let scan = scan_ns_of(r);
+            if scan <= 0 {
+                continue;
+            }
+            let k = ((t_utc_ns - *last) as f64 / scan as f64 - 0.5).floor() as i64;
+            if k >= i64::from(th.max_misses) {
+                *last = i64::MIN;
+            }
+        }
+    }
+
     /// L at `t_utc_ns`: the stored score with every radar's misses since its last plot.
     pub fn llr_at(
         &self,
@@ -258,5 +285,37 @@ mod tests {
         // A second radar's plot: no misses of its own yet.
         s.record_plot(1, 13 * S, 5 * S, 10.0, &t);
         assert!((s.max_llr() - (2.0 * t.ln_miss + 15.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_radar_that_lost_the_track_long_ago_costs_no_misses() {
+        let t = th();
+        let scan = |_: usize| 4 * S;
+        let mut s = TrackScore::new(0, 0);
+        s.record_plot(1, S, 4 * S, 20.0, &t);
+        // Radar 0 fell silent at 0; radar 1 keeps plotting to 100 s.
+        for k in 1..=25 {
+            s.record_plot(1, S + k * 4 * S, 4 * S, 20.0, &t);
+            s.retire_lost_radars(S + k * 4 * S, scan, &t);
+        }
+        // Radar 0's three capped misses are long past: without retiring it, a drop of four
+        // misses would be due at radar 1's first miss.
+        let timing = |_: usize| (4 * S, 0);
+        let drop4 = s.max_llr() + 4.0 * t.ln_miss + 1e-9;
+        assert_eq!(
+            s.due_below_utc_ns(drop4, timing, &t),
+            None,
+            "one radar's capped misses alone cannot reach four"
+        );
+        let drop3 = s.max_llr() + 3.0 * t.ln_miss + 1e-9;
+        assert_eq!(
+            s.due_below_utc_ns(drop3, timing, &t),
+            Some(101 * S + 14 * S)
+        );
+        // A radar within its cap is kept.
+        let mut s = TrackScore::new(0, 0);
+        s.record_plot(1, 9 * S, 4 * S, 20.0, &t);
+        s.retire_lost_radars(9 * S, scan, &t);
+        assert!((s.llr_at(11 * S, scan, &t) - (20.0 + 2.0 * t.ln_miss)).abs() < 1e-9);
     }
 }

@@ -138,6 +138,10 @@ pub struct TrackerStats {
     pub pairs_forbidden_by_codes: u64,
     /// Plots without a flight level fused at their track's altitude ([`crate::measurement`]).
     pub plots_placed_at_track_height: u64,
+    /// Tentative tracks dropped at confirmation as a second track of an aircraft a confirmed
+    /// track shows, and those that took over a confirmed track of their Mode S address.
+    pub duplicate_tracks_dropped: u64,
+    pub tracks_handed_over: u64,
 }
 
 impl TrackerStats {
@@ -162,6 +166,15 @@ impl TrackerStats {
 /// track and scan instead of two per plot, on heaps as large as the track count (on a cold
 /// cache, every heap level is a miss).
 type Due = Reverse<(i64, u64)>;
+
+/// What a confirming tentative track is to the confirmed ones ([`Tracker::duplicate_of`]).
+enum Duplicate {
+    None,
+    /// Sits in this confirmed track's gate: a second track of its aircraft.
+    Of(u64),
+    /// Carries this confirmed track's Mode S address away from it: its successor.
+    TakesOver(u64),
+}
 
 /// The fusion engine. See the module documentation for the flow.
 pub struct Tracker {
@@ -325,6 +338,7 @@ impl Tracker {
             codes: config.use_codes.then_some(CodeAid {
                 mode_s_match_llr: config.score.mode_s_match_llr,
                 mode_3a_match_llr: config.score.mode_3a_match_llr,
+                mode_3a_change_llr: config.score.mode_3a_change_llr,
             }),
             tracks: BTreeMap::new(),
             index: UniformGrid::with_payload(config.grid_cell_m),
@@ -577,6 +591,16 @@ impl Tracker {
                 self.stats.plots_retrodicted += 1;
             }
         }
+        if track.confirmed {
+            // A tentative track keeps every radar's misses: they are what keeps a track of
+            // false plots from two radars from confirming.
+            let sites = &self.sites;
+            track.score.retire_lost_radars(
+                m.t_utc_ns,
+                |i| sites.get(i).map_or(0, |s| s.scan_period_ns),
+                &self.sprt.thresholds,
+            );
+        }
         track.score.record_plot(
             m.origin.radar_index,
             m.t_utc_ns,
@@ -589,13 +613,110 @@ impl Tracker {
             InitiationConfig::SequentialScore => self.sprt.is_confirmed(&track.score),
         };
         if !track.confirmed && confirms {
-            track.confirmed = true;
-            self.stats.tracks_confirmed += 1;
+            match self.duplicate_of(id) {
+                Duplicate::None => {
+                    if let Some(track) = self.tracks.get_mut(&id) {
+                        track.confirmed = true;
+                    }
+                    self.stats.tracks_confirmed += 1;
+                }
+                Duplicate::Of(_) => {
+                    // A second track of an aircraft already shown: it goes, the plot stays
+                    // fused in it (the confirmed track's own plots are untouched).
+                    if let Some(track) = self.tracks.remove(&id) {
+                        self.index.remove_point(id);
+                        self.stats.tracks_deleted += 1;
+                        self.stats.tentative_tracks_dropped += 1;
+                        self.stats.duplicate_tracks_dropped += 1;
+                        out.push(self.target_of(&track, Some(track.state.t_utc_ns())));
+                    }
+                    return true;
+                }
+                Duplicate::TakesOver(old) => {
+                    self.hand_over(id, old, out);
+                    return true;
+                }
+            }
         }
         let track = &self.tracks[&id];
         out.push(self.target_of(track, None));
         self.schedule(id);
         true
+    }
+
+    /// What tentative track `id`, about to be confirmed, is to the confirmed tracks: a second
+    /// track of an aircraft one of them already shows (its position within the confirmed
+    /// track's prediction's gate, d² ≤ `duplicate_gate_d2` on the two position covariances
+    /// summed, and no disagreeing Mode S address), the successor of one that lost its aircraft
+    /// (the same Mode S address, outside that gate), or neither.
+    fn duplicate_of(&self, id: u64) -> Duplicate {
+        let Some(t) = self.tracks.get(&id) else {
+            return Duplicate::None;
+        };
+        let ts = t.state.combined();
+        let address = t.identity().mode_s_address;
+        let mut same_address = None;
+        let mut best: Option<(f64, u64)> = None;
+        for c in self.tracks.values().filter(|c| c.confirmed && c.id != id) {
+            let ca = c.identity().mode_s_address;
+            if let (Some(a), Some(b)) = (address, ca) {
+                if a != b {
+                    continue;
+                }
+            }
+            let cs = self.predictor.predict(&c.state, ts.t_utc_ns).combined();
+            let d = ts.position() - cs.position();
+            if d.x.abs().max(d.y.abs()) > self.config.max_gate_radius_m {
+                if address.is_some() && address == ca {
+                    same_address = Some(c.id);
+                }
+                continue;
+            }
+            let s = ts.p.fixed_view::<2, 2>(0, 0) + cs.p.fixed_view::<2, 2>(0, 0);
+            let Some(inv) = s.try_inverse() else {
+                continue;
+            };
+            let d2 = (d.transpose() * inv * d)[(0, 0)];
+            if d2 <= self.config.duplicate_gate_d2 {
+                if best.is_none_or(|(b, _)| d2 < b) {
+                    best = Some((d2, c.id));
+                }
+            } else if address.is_some() && address == ca {
+                same_address = Some(c.id);
+            }
+        }
+        match (best, same_address) {
+            (Some((_, c)), _) => Duplicate::Of(c),
+            (None, Some(c)) => Duplicate::TakesOver(c),
+            (None, None) => Duplicate::None,
+        }
+    }
+
+    /// Track `new` (tentative, confirming) replaces confirmed track `old` of the same Mode S
+    /// address, which lost its aircraft: `old` keeps its id and takes `new`'s filter, plots and
+    /// score (one track per aircraft for the picture's users); `new`'s id is deleted.
+    fn hand_over(&mut self, new: u64, old: u64, out: &mut Vec<Target>) {
+        let Some(mut successor) = self.tracks.remove(&new) else {
+            return;
+        };
+        self.index.remove_point(new);
+        self.stats.tracks_deleted += 1;
+        self.stats.tentative_tracks_dropped += 1;
+        self.stats.tracks_handed_over += 1;
+        out.push(self.target_of(&successor, Some(successor.state.t_utc_ns())));
+        let Some(previous) = self.tracks.get(&old) else {
+            return;
+        };
+        successor.id = old;
+        successor.confirmed = true;
+        successor.plot_count = successor.plot_count.saturating_add(previous.plot_count);
+        // The queues' entries of `old` are stale now; `schedule` pushes fresh ones.
+        successor.queued_delete_utc_ns = i64::MAX;
+        successor.queued_reindex_utc_ns = i64::MAX;
+        self.tracks.insert(old, successor);
+        let track = &self.tracks[&old];
+        out.push(self.target_of(track, None));
+        self.schedule(old);
     }
 
     fn start_track(&mut self, m: Measurement, out: &mut Vec<Target>) {

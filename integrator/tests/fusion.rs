@@ -111,7 +111,7 @@ fn m9_corrected_tight_gate_has_no_splits_and_no_false_merges() {
 }
 
 #[test]
-fn m9_uncorrected_tight_gate_splits_aircraft() {
+fn m9_uncorrected_tight_gate_breaks_aircraft_into_several_tracks() {
     let s = default_scenario(7);
     let batches = s.batches();
     let (corrected, _) = run(
@@ -131,13 +131,20 @@ fn m9_uncorrected_tight_gate_splits_aircraft() {
     report("uncorrected_tight_gate", &m, &st);
     assert_accounting(&st);
     assert_eq!(st.plots_uncorrected, st.plots_received);
+    // The biases make one aircraft several tracks: one radar's plots miss the track's tight
+    // gate and start a second track, which is dropped at confirmation as a duplicate (so no
+    // split is shown) or breaks the track; either way the position is far off.
     assert!(
-        m.split_rate > 0.05,
-        "the biases make one aircraft several: split rate {}",
-        m.split_rate
+        m.confirmed_tracks >= 2 * c.confirmed_tracks,
+        "{} vs {} tracks",
+        m.confirmed_tracks,
+        c.confirmed_tracks
     );
-    assert!(m.split_rate >= 10.0 * c.split_rate);
-    assert!(m.confirmed_tracks > 6);
+    assert!(
+        st.duplicate_tracks_dropped > 0 || m.split_rate > 0.05,
+        "{st:?}"
+    );
+    assert!(m.rmse_m >= 5.0 * c.rmse_m, "{} vs {}", m.rmse_m, c.rmse_m);
 }
 
 #[test]
@@ -683,13 +690,16 @@ fn m9_on_dense_traffic_with_pairs_3_to_5_nm_apart() {
     report("dense uncorrected_tight_gate", &u, &u_st);
     report("dense uncorrected_wide_gate", &w, &w_st);
     // M9 with margins: corrected + tight gate neither merges nor splits (≤ 0.5 %) and shows
-    // ≥ 97 % of the aircraft-time; without correction the tight gate splits at least ten times
-    // as often, and the wide window merges more than 1 % and is at least twice as far off.
+    // ≥ 97 % of the aircraft-time; without correction the tight gate makes at least twice as
+    // many tracks (second tracks of an aircraft, dropped as duplicates or breaking it) and is
+    // five times as far off, and the wide window merges more than 1 % and is at least twice as
+    // far off.
     assert!(
         c.false_merge_rate <= 0.005 && c.split_rate <= 0.005 && c.completeness >= 0.97,
         "{c:?}"
     );
-    assert!(u.split_rate >= 10.0 * c.split_rate.max(0.001), "{u:?}");
+    assert!(u.confirmed_tracks >= 2 * c.confirmed_tracks, "{u:?}");
+    assert!(u.rmse_m >= 5.0 * c.rmse_m, "{u:?}");
     assert!(w.false_merge_rate > 0.01, "{w:?}");
     assert!(w.rmse_m >= 2.0 * c.rmse_m, "{} vs {}", w.rmse_m, c.rmse_m);
 }

@@ -288,3 +288,83 @@ fn bad_plots_are_counted_and_skipped_without_losing_good_ones() {
     assert_eq!(st.plots_received, good.len() as u64);
     assert_eq!(out, reference);
 }
+
+#[test]
+fn a_squawk_change_does_not_break_the_track() {
+    // The controller gives aircraft 1 a new Mode 3/A code half way: with its Mode S address
+    // the address wins; without one (a Mode A/C transponder) the new code is weak evidence
+    // against, and the plots that fit the track keep it.
+    let s = scenario(REALISTIC, clean);
+    let plots = one_aircraft(&s, 1);
+    assert!(plots.len() > 40);
+    let half = plots.len() / 2;
+    let old = plots[half].mode_3a;
+    assert!(plots[half].has(PlotFlags::MODE_3A_VALID));
+    let squawk = |p: &Plot, k: usize, mode_s: bool| Plot {
+        mode_3a: if k >= half { old ^ 0o0707 } else { p.mode_3a },
+        flags: if mode_s {
+            p.flags
+        } else {
+            p.flags & !PlotFlags::MODE_S_VALID
+        },
+        ..*p
+    };
+    for mode_s in [true, false] {
+        let changed: Vec<Plot> = plots
+            .iter()
+            .enumerate()
+            .map(|(k, p)| squawk(p, k, mode_s))
+            .collect();
+        let (out, st, _) = replay(&s, TrackerConfig::default(), &changed);
+        assert_eq!(st.tracks_initiated, 1, "Mode S {mode_s}: {st:?}");
+        assert_eq!(st.pairs_forbidden_by_codes, 0);
+        let tracks: std::collections::BTreeSet<u64> = confirmed(&out).map(|t| t.track_id).collect();
+        assert_eq!(tracks.len(), 1, "Mode S {mode_s}");
+        // Every plot after the change was fused into the one track.
+        let fused = confirmed(&out).filter(|t| t.time_utc_ns >= changed[half].measured_utc_ns);
+        assert_eq!(fused.count(), changed.len() - half, "Mode S {mode_s}");
+    }
+}
+
+#[test]
+fn the_realistic_scenario_gives_about_one_track_per_aircraft() {
+    // scenarios/realistic.toml with the registration known (fusion alone): a second track of
+    // a tracked aircraft is dropped at confirmation, a track that lost its aircraft is taken
+    // over by the new one of its Mode S address, and a radar that stopped seeing a track no
+    // longer counts misses against it.
+    let s = scenario(REALISTIC, |_| {});
+    let run = SimulatedRun::of(&s);
+    let (out, st, _) = replay(&s, TrackerConfig::default(), &run.plots);
+    let intervals: Vec<boresight_integrator::TruthInterval> = run
+        .observed()
+        .into_iter()
+        .map(|o| boresight_integrator::TruthInterval {
+            truth_id: o.truth_id,
+            start_utc_ns: o.first_utc_ns,
+            end_utc_ns: o.last_utc_ns,
+        })
+        .collect();
+    let m = boresight_integrator::evaluate(
+        &out,
+        |id, t| run.position(id, t),
+        &intervals,
+        &boresight_integrator::EvaluationConfig {
+            scan_window_ns: (1.5 * 5.0 * 1e9) as i64,
+        },
+    )
+    .expect("metrics");
+    assert!(
+        st.duplicate_tracks_dropped > 0 && st.tracks_handed_over > 0,
+        "{st:?}"
+    );
+    // Measured 1.10 (66 tracks for 60 aircraft), split 0.05 %, completeness 99.8 %.
+    assert!(m.confirmed_tracks_per_aircraft <= 1.15, "{m:?}");
+    assert!(
+        m.split_rate <= 0.005 && m.false_merge_rate <= 0.005,
+        "{m:?}"
+    );
+    assert!(
+        m.completeness >= 0.97 && m.false_track_time_fraction <= 0.005,
+        "{m:?}"
+    );
+}
