@@ -3,7 +3,11 @@
 //! perfect calibrator would give) or uncorrected: separates fusion from registration.
 //!
 //! `cargo run --release -p boresight-integrator --example fusion_replay -- SCENARIO.toml
-//!  [--uncorrected] [--mofn] [--no-codes] [--no-false-plots] [--no-range-time] [--no-isa] [--no-delay]`
+//!  [--uncorrected] [--mofn] [--no-codes] [--no-false-plots] [--no-range-time] [--no-isa] [--no-delay]
+//!  [--breaks] [--trace AIRCRAFT --from S --to S]`
+//!
+//! `--breaks`: per aircraft shown by more than one track, each track's plots of it and how it
+//! ended (stderr); `--trace`: every update carrying a plot of one aircraft in a time span.
 //!
 //! Prints one JSON line with the metrics, the tracker's counters and the cost per plot.
 
@@ -220,7 +224,9 @@ fn print_breaks(targets: &[boresight_wire::Target]) {
         e.1 = t.time_utc_ns;
         e.2 += 1;
     }
-    let mut by_aircraft: BTreeMap<u64, Vec<(u64, (i64, i64, u32))>> = BTreeMap::new();
+    // aircraft → (track, (first plot, last plot, plots)).
+    type Spans = Vec<(u64, (i64, i64, u32))>;
+    let mut by_aircraft: BTreeMap<u64, Spans> = BTreeMap::new();
     for ((a, k), v) in per {
         if conf.contains_key(&k) {
             by_aircraft.entry(a).or_default().push((k, v));

@@ -170,8 +170,8 @@ type Due = Reverse<(i64, u64)>;
 /// What a confirming tentative track is to the confirmed ones ([`Tracker::duplicate_of`]).
 enum Duplicate {
     None,
-    /// Sits in this confirmed track's gate: a second track of its aircraft.
-    Of(u64),
+    /// Sits in a confirmed track's gate: a second track of its aircraft.
+    Of,
     /// Carries this confirmed track's Mode S address away from it: its successor.
     TakesOver(u64),
 }
@@ -620,7 +620,7 @@ impl Tracker {
                     }
                     self.stats.tracks_confirmed += 1;
                 }
-                Duplicate::Of(_) => {
+                Duplicate::Of => {
                     // A second track of an aircraft already shown: it goes, the plot stays
                     // fused in it (the confirmed track's own plots are untouched).
                     if let Some(track) = self.tracks.remove(&id) {
@@ -656,7 +656,7 @@ impl Tracker {
         let ts = t.state.combined();
         let address = t.identity().mode_s_address;
         let mut same_address = None;
-        let mut best: Option<(f64, u64)> = None;
+        let mut in_gate = false;
         for c in self.tracks.values().filter(|c| c.confirmed && c.id != id) {
             let ca = c.identity().mode_s_address;
             if let (Some(a), Some(b)) = (address, ca) {
@@ -678,17 +678,15 @@ impl Tracker {
             };
             let d2 = (d.transpose() * inv * d)[(0, 0)];
             if d2 <= self.config.duplicate_gate_d2 {
-                if best.is_none_or(|(b, _)| d2 < b) {
-                    best = Some((d2, c.id));
-                }
+                in_gate = true;
             } else if address.is_some() && address == ca {
                 same_address = Some(c.id);
             }
         }
-        match (best, same_address) {
-            (Some((_, c)), _) => Duplicate::Of(c),
-            (None, Some(c)) => Duplicate::TakesOver(c),
-            (None, None) => Duplicate::None,
+        match (in_gate, same_address) {
+            (true, _) => Duplicate::Of,
+            (false, Some(c)) => Duplicate::TakesOver(c),
+            (false, None) => Duplicate::None,
         }
     }
 
