@@ -1,21 +1,48 @@
-//! `Correction`: the calibrator's current alignment correction of one radar; the table of
+//! `Correction`: the calibrator's current registration correction of one radar; the table of
 //! every radar's latest one ([`CorrectionTable`]); and the correction arithmetic, defined once
 //! for every process that applies or undoes a correction.
 //!
-//! Sign convention (docs/architecture.md, "Sign convention"): bias b = θ_measured − θ_true;
-//! the correction is its negative, c = −b, so
+//! Sign convention (docs/architecture.md, "Sign convention"): every error is
+//! measured − true. The azimuth is carried as its correction c = −b_θ (as before); the range
+//! and time errors are carried as the errors themselves, in the joint estimator's model
+//! (docs/method.md, M6; `calibrator/src/estimator/joint.rs`, "Model"):
 //!
-//! θ_corrected = θ_measured + c   (wrapped into [0, 2π); method rule M6, applied by M7a and M7b)
+//!   ρ_measured = (1 + g·10⁻⁶) ρ_true + b_r,   t_stamped = t_true + τ,
 //!
-//! A plot corrected at its source (M7b) carries the correction it got, `applied_correction_rad`
-//! = c, and its epoch, so any consumer can undo it exactly:
+//! so a correction is applied (method rule M6, by M7a and M7b alike) as
 //!
-//! θ_measured = θ_plot − c_applied   (wrapped)
+//! θ_corrected = θ_measured + c                    (wrapped into [0, 2π))
+//! ρ_corrected = (ρ_measured − b_r) / (1 + g·10⁻⁶)
+//! t_corrected = t_stamped − round(τ · 10⁹) ns
 //!
-//! [`corrected_azimuth`] is the first equation (the integrator's M7a, the radar's M7b: both
-//! give bit-identical azimuths), [`corrected_at_source`] the whole M7b plot, and
-//! [`measured_azimuth_rad`] the second equation (the calibrator, which estimates the raw
-//! alignment error, and the uncorrected baseline integrator).
+//! each with only the parameters the correction marks valid ([`CorrectionParameters`]; the
+//! others are 0). A plot corrected at its source (M7b) carries what it got
+//! (`applied_correction_rad` = c, `applied_range_bias_m`, `applied_range_gain_ppm`,
+//! `applied_time_bias_ns`) and its epoch, so any consumer can undo it:
+//!
+//! θ_measured = θ_plot − c_applied (wrapped),   ρ_measured = ρ_plot (1 + g_applied·10⁻⁶) + b_applied
+//!
+//! The time is the one correction a source does not write into the plot: `measured_utc_ns`
+//! stays the radar's own stamp, because that clock orders the radar's stream, its watermarks
+//! and every consumer's order check (wire/src/check.rs, wire/src/order.rs), and a time
+//! correction that changes between epochs would make a corrected stream run backwards. The
+//! plot carries the time bias instead, and every consumer fuses it at
+//! [`corrected_time_utc_ns`] = stamp − `applied_time_bias_ns`, as M7a does with the table's.
+//!
+//! [`corrected_measurement`] is the whole arithmetic of one plot and one correction (the
+//! integrator's M7a and, through [`corrected_at_source`], the radar's M7b: both give
+//! bit-identical azimuths, ranges and times), [`measured_azimuth_rad`] and
+//! [`measured_slant_range_m`] undo it (the calibrator, which estimates the raw errors, and the
+//! uncorrected baseline integrator).
+//!
+//! # Versions
+//! The layout of [`Correction`] and [`CorrectionHeader`] is version 2
+//! ([`CORRECTION_LAYOUT_VERSION`]); version 1 (96 bytes) carried only the azimuth and a range
+//! correction that was never set. A process built against another layout cannot open the
+//! corrections service at all (iceoryx2 compares the pinned type names
+//! `boresight::Correction::v2`, `boresight::CorrectionHeader::v2`; the error says so), and a
+//! table whose header says another version is refused whole and counted
+//! ([`CorrectionTable::update_table`]).
 
 use crate::plot::{Plot, PlotFlags};
 use crate::radar::{RadarId, RadarSet};
@@ -23,6 +50,9 @@ use boresight_geo::Azimuth;
 use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 use std::collections::BTreeMap;
+
+/// The layout version of [`Correction`] and [`CorrectionHeader`] (also in their type names).
+pub const CORRECTION_LAYOUT_VERSION: u32 = 2;
 
 /// State of a radar's estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,11 +85,30 @@ impl CorrectionState {
     }
 }
 
+/// Bits of [`Correction::valid`] and [`Correction::estimated`]: the parameters besides the
+/// azimuth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CorrectionParameters;
+impl CorrectionParameters {
+    /// `range_bias_m` (the range offset).
+    pub const RANGE_BIAS: u8 = 1 << 0;
+    /// `range_gain_ppm`.
+    pub const RANGE_GAIN: u8 = 1 << 1;
+    /// `time_bias_s`.
+    pub const TIME_BIAS: u8 = 1 << 2;
+    pub const ALL: u8 = (1 << 3) - 1;
+}
+
 /// One radar's correction. Published as a slice holding every radar's current
 /// correction, so one sample (kept as history) is the whole current table.
+///
+/// The range and time parameters are applied only when their bit of `valid` is set
+/// (estimated, observable and within bounds); otherwise they are 0. `estimated` says which the
+/// calibrator estimates at all: estimated but not valid is a parameter the geometry so far
+/// cannot observe (held, not applied).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::Correction::v1")]
+#[type_name("boresight::Correction::v2")]
 pub struct Correction {
     /// Increases by one at every publication of the table; never 0 on the wire.
     pub epoch: u64,
@@ -74,22 +123,31 @@ pub struct Correction {
     /// The method's own running mean of M6 corrections, reported beside it.
     pub running_mean_correction_rad: f64,
     pub running_mean_sigma_rad: f64,
-    /// Range correction to add to measured ranges, metres (room for joint range-bias estimation; 0 when not estimated).
-    pub range_correction_m: f64,
-    pub range_sigma_m: f64,
+    /// Range offset b_r, measured − true beyond the gain, metres (0 unless valid).
+    pub range_bias_m: f64,
+    pub range_bias_sigma_m: f64,
+    /// Range gain g: measured = (1 + g·10⁻⁶) true + b_r, ppm (0 unless valid).
+    pub range_gain_ppm: f64,
+    pub range_gain_sigma_ppm: f64,
+    /// Time-stamp offset τ, stamped − true plot time, seconds (0 unless valid). The joint
+    /// estimator gives it relative to the radars' mean (the mean needs an absolute reference).
+    pub time_bias_s: f64,
+    pub time_bias_sigma_s: f64,
     /// Samples that contributed / were rejected.
     pub samples_used: u64,
     pub samples_rejected: u64,
     pub radar_id: RadarId,
     /// [`CorrectionState`] as u8.
     pub state: u8,
-    /// 1 = the range correction is estimated.
-    pub range_valid: u8,
-    pub _reserved: u32,
+    /// [`CorrectionParameters`] bits: applied.
+    pub valid: u8,
+    /// [`CorrectionParameters`] bits: estimated by the calibrator (observable or not).
+    pub estimated: u8,
+    pub _reserved: [u8; 3],
 }
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
 const _: () =
-    assert!(std::mem::size_of::<Correction>() == 96 && std::mem::align_of::<Correction>() == 8);
+    assert!(std::mem::size_of::<Correction>() == 128 && std::mem::align_of::<Correction>() == 8);
 
 impl Default for Correction {
     fn default() -> Self {
@@ -101,14 +159,19 @@ impl Default for Correction {
             crlb_sigma_rad: f64::NAN,
             running_mean_correction_rad: 0.0,
             running_mean_sigma_rad: 0.0,
-            range_correction_m: 0.0,
-            range_sigma_m: 0.0,
+            range_bias_m: 0.0,
+            range_bias_sigma_m: 0.0,
+            range_gain_ppm: 0.0,
+            range_gain_sigma_ppm: 0.0,
+            time_bias_s: 0.0,
+            time_bias_sigma_s: 0.0,
             samples_used: 0,
             samples_rejected: 0,
             radar_id: 0,
             state: CorrectionState::WarmingUp as u8,
-            range_valid: 0,
-            _reserved: 0,
+            valid: 0,
+            estimated: 0,
+            _reserved: [0; 3],
         }
     }
 }
@@ -116,22 +179,44 @@ impl Default for Correction {
 /// Header of a correction table.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::CorrectionHeader::v1")]
+#[type_name("boresight::CorrectionHeader::v2")]
 pub struct CorrectionHeader {
     pub epoch: u64,
     pub published_mono_ns: u64,
+    /// Entries in the slice (must equal its length).
     pub count: u32,
-    pub _reserved: u32,
+    /// [`CORRECTION_LAYOUT_VERSION`] of the publisher.
+    pub layout_version: u32,
 }
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
 const _: () = assert!(
     std::mem::size_of::<CorrectionHeader>() == 24 && std::mem::align_of::<CorrectionHeader>() == 8
 );
 
+impl CorrectionHeader {
+    /// A header of this layout version.
+    pub fn new(epoch: u64, published_mono_ns: u64, count: u32) -> Self {
+        Self {
+            epoch,
+            published_mono_ns,
+            count,
+            layout_version: CORRECTION_LAYOUT_VERSION,
+        }
+    }
+}
+
 /// Largest azimuth correction (≈ 5.7°), for a published [`Correction`] as for the correction a
 /// plot says was applied at its source ([`Plot::applied_correction_rad`]): anything larger is
 /// not an alignment error.
 pub const MAX_AZIMUTH_CORRECTION_RAD: f64 = 0.1;
+/// Largest range offset, metres: ten times EUROCONTROL's 100 m limit for a surveillance radar
+/// (the joint estimator's largest σ still reported, `UNOBSERVABLE_SIGMA`, is the same 1 km).
+pub const MAX_RANGE_BIAS_M: f64 = 1000.0;
+/// Largest range gain, ppm: ten times the 1 m/NM (540 ppm) limit.
+pub const MAX_RANGE_GAIN_PPM: f64 = 5000.0;
+/// Largest time-stamp offset, seconds: a clock more than this far off is not a bias to
+/// correct but a broken time source.
+pub const MAX_TIME_BIAS_S: f64 = 5.0;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum CorrectionRejection {
@@ -139,12 +224,14 @@ pub enum CorrectionRejection {
     UnknownRadar,
     #[error("non-finite correction or σ")]
     NonFinite,
-    #[error("correction larger than {MAX_AZIMUTH_CORRECTION_RAD} rad or negative σ")]
+    #[error("azimuth correction beyond {MAX_AZIMUTH_CORRECTION_RAD} rad, range offset beyond {MAX_RANGE_BIAS_M} m, gain beyond {MAX_RANGE_GAIN_PPM} ppm, time offset beyond {MAX_TIME_BIAS_S} s, or a negative σ")]
     OutOfBounds,
     #[error("unknown state")]
     BadState,
     #[error("epoch 0")]
     BadEpoch,
+    #[error("unknown parameter bits, a valid parameter not estimated, or a value for a parameter not valid")]
+    BadFlags,
 }
 
 impl Correction {
@@ -152,8 +239,59 @@ impl Correction {
         CorrectionState::from_u8(self.state)
     }
 
+    /// True when the parameter ([`CorrectionParameters`] bit) is applied.
+    pub fn is_valid(&self, parameter: u8) -> bool {
+        self.valid & parameter != 0
+    }
+
+    /// The range offset applied, metres (0 unless valid).
+    pub fn applied_range_bias_m(&self) -> f64 {
+        if self.is_valid(CorrectionParameters::RANGE_BIAS) {
+            self.range_bias_m
+        } else {
+            0.0
+        }
+    }
+
+    /// The range gain applied, ppm (0 unless valid).
+    pub fn applied_range_gain_ppm(&self) -> f64 {
+        if self.is_valid(CorrectionParameters::RANGE_GAIN) {
+            self.range_gain_ppm
+        } else {
+            0.0
+        }
+    }
+
+    /// The time bias applied, whole ns: round(τ·10⁹) (0 unless valid). Exact in i64 for every
+    /// τ within [`MAX_TIME_BIAS_S`].
+    pub fn applied_time_bias_ns(&self) -> i64 {
+        if self.is_valid(CorrectionParameters::TIME_BIAS) {
+            (self.time_bias_s * 1e9).round() as i64
+        } else {
+            0
+        }
+    }
+
+    /// σ of the range correction at `slant_range_m`: √(σ_b² + (ρ·10⁻⁶·σ_g)²) over the valid
+    /// parameters (their correlation is not on the wire; it is negative for a radar whose
+    /// ranges spread little, so this errs on the wide side).
+    pub fn range_sigma_m(&self, slant_range_m: f64) -> f64 {
+        let b = if self.is_valid(CorrectionParameters::RANGE_BIAS) {
+            self.range_bias_sigma_m
+        } else {
+            0.0
+        };
+        let g = if self.is_valid(CorrectionParameters::RANGE_GAIN) {
+            slant_range_m * 1e-6 * self.range_gain_sigma_ppm
+        } else {
+            0.0
+        };
+        b.hypot(g)
+    }
+
     /// Validates a received correction. NaN is allowed only for `crlb_sigma_rad`
-    /// (unobservable) and the running mean's σ (fewer than two samples).
+    /// (unobservable) and the running mean's σ (fewer than two samples); the σ of a range or
+    /// time parameter that is not valid may be ∞ (unobservable) or 0 (not estimated).
     pub fn validate(&self, radars: &RadarSet) -> Result<(), CorrectionRejection> {
         if !radars.contains(self.radar_id) {
             return Err(CorrectionRejection::UnknownRadar);
@@ -164,10 +302,31 @@ impl Correction {
         let Some(state) = self.state() else {
             return Err(CorrectionRejection::BadState);
         };
+        let parameters = [
+            (
+                CorrectionParameters::RANGE_BIAS,
+                self.range_bias_m,
+                self.range_bias_sigma_m,
+                MAX_RANGE_BIAS_M,
+            ),
+            (
+                CorrectionParameters::RANGE_GAIN,
+                self.range_gain_ppm,
+                self.range_gain_sigma_ppm,
+                MAX_RANGE_GAIN_PPM,
+            ),
+            (
+                CorrectionParameters::TIME_BIAS,
+                self.time_bias_s,
+                self.time_bias_sigma_s,
+                MAX_TIME_BIAS_S,
+            ),
+        ];
         if !(self.azimuth_correction_rad.is_finite()
             && self.running_mean_correction_rad.is_finite()
-            && self.range_correction_m.is_finite()
-            && self.range_sigma_m.is_finite())
+            && parameters
+                .iter()
+                .all(|&(bit, v, s, _)| v.is_finite() && !s.is_nan() && (!self.is_valid(bit) || s.is_finite())))
         {
             return Err(CorrectionRejection::NonFinite);
         }
@@ -175,9 +334,20 @@ impl Correction {
         if !self.azimuth_sigma_rad.is_finite() && state != CorrectionState::Unobservable {
             return Err(CorrectionRejection::NonFinite);
         }
+        if self.valid & !CorrectionParameters::ALL != 0
+            || self.estimated & !CorrectionParameters::ALL != 0
+            || self.valid & !self.estimated != 0
+            || parameters
+                .iter()
+                .any(|&(bit, v, _, _)| !self.is_valid(bit) && v != 0.0)
+        {
+            return Err(CorrectionRejection::BadFlags);
+        }
         if self.azimuth_correction_rad.abs() > MAX_AZIMUTH_CORRECTION_RAD
             || self.azimuth_sigma_rad < 0.0
-            || self.range_sigma_m < 0.0
+            || parameters
+                .iter()
+                .any(|&(_, v, s, max)| v.abs() > max || s < 0.0)
         {
             return Err(CorrectionRejection::OutOfBounds);
         }
@@ -190,19 +360,71 @@ pub fn corrected_azimuth(measured_azimuth_rad: f64, correction_rad: f64) -> Azim
     Azimuth::from_radians(measured_azimuth_rad + correction_rad)
 }
 
+/// ρ_corrected = (ρ_measured − b_r) / (1 + g·10⁻⁶) (the joint estimator's range model inverted).
+pub fn corrected_slant_range_m(measured_m: f64, range_bias_m: f64, range_gain_ppm: f64) -> f64 {
+    (measured_m - range_bias_m) / (1.0 + range_gain_ppm * 1e-6)
+}
+
+/// t_corrected = t_stamped − τ (whole ns; saturating, so no stamp can overflow).
+pub fn corrected_time_utc_ns(stamped_utc_ns: i64, time_bias_ns: i64) -> i64 {
+    stamped_utc_ns.saturating_sub(time_bias_ns)
+}
+
+/// A plot's measurement once corrected: what the integrator fuses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorrectedMeasurement {
+    pub slant_range_m: f64,
+    pub azimuth: Azimuth,
+    /// The true measurement time, UTC ns (the stamp less the time bias).
+    pub t_utc_ns: i64,
+}
+
+/// M6 applied to a plot as the radar measured it (M7a in the integrator, M7b at the radar:
+/// the same function): azimuth [`corrected_azimuth`], range [`corrected_slant_range_m`], time
+/// [`corrected_time_utc_ns`], each with the correction's valid parameters only.
+pub fn corrected_measurement(plot: &Plot, correction: &Correction) -> CorrectedMeasurement {
+    CorrectedMeasurement {
+        slant_range_m: corrected_slant_range_m(
+            plot.slant_range_m,
+            correction.applied_range_bias_m(),
+            correction.applied_range_gain_ppm(),
+        ),
+        azimuth: corrected_azimuth(plot.azimuth_rad, correction.azimuth_correction_rad),
+        t_utc_ns: corrected_time_utc_ns(plot.measured_utc_ns, correction.applied_time_bias_ns()),
+    }
+}
+
 /// M7b at the radar: `plot` as its source publishes it once corrected with `correction`:
-/// azimuth [`corrected_azimuth`]`(θ_measured, c)`, `applied_correction_rad` = c,
-/// `correction_epoch` = the correction's epoch, and [`PlotFlags::CORRECTED_AT_SOURCE`] set
-/// (so no consumer corrects it twice). The caller decides whether the correction is fit to
-/// apply (the publisher applies only converged ones).
+/// azimuth and range of [`corrected_measurement`], the stamp unchanged (module
+/// documentation), `applied_correction_rad` = c, `applied_range_bias_m`,
+/// `applied_range_gain_ppm` and `applied_time_bias_ns` as applied, `correction_epoch` = the
+/// correction's epoch, and [`PlotFlags::CORRECTED_AT_SOURCE`] set (so no consumer corrects it
+/// twice). The caller decides whether the correction is fit to apply (the publisher applies
+/// only converged ones).
 pub fn corrected_at_source(plot: &Plot, correction: &Correction) -> Plot {
+    let m = corrected_measurement(plot, correction);
     Plot {
-        azimuth_rad: corrected_azimuth(plot.azimuth_rad, correction.azimuth_correction_rad)
-            .radians(),
+        azimuth_rad: m.azimuth.radians(),
+        slant_range_m: m.slant_range_m,
         applied_correction_rad: correction.azimuth_correction_rad,
+        applied_range_bias_m: correction.applied_range_bias_m(),
+        applied_range_gain_ppm: correction.applied_range_gain_ppm(),
+        applied_time_bias_ns: correction.applied_time_bias_ns(),
         correction_epoch: correction.epoch,
         flags: plot.flags | PlotFlags::CORRECTED_AT_SOURCE,
         ..*plot
+    }
+}
+
+/// The measurement a plot corrected at its source fuses as, from the plot alone: its azimuth
+/// and range as they are, its time [`corrected_time_utc_ns`]`(stamp, applied_time_bias_ns)`.
+/// For a plot with the same correction, equal to [`corrected_measurement`] of the plot before
+/// the source corrected it, bit for bit.
+pub fn source_corrected_measurement(plot: &Plot) -> CorrectedMeasurement {
+    CorrectedMeasurement {
+        slant_range_m: plot.slant_range_m,
+        azimuth: Azimuth::from_radians(plot.azimuth_rad),
+        t_utc_ns: corrected_time_utc_ns(plot.measured_utc_ns, plot.applied_time_bias_ns),
     }
 }
 
@@ -216,10 +438,24 @@ pub fn measured_azimuth_rad(plot: &Plot) -> f64 {
     }
 }
 
+/// The slant range the radar measured, metres: ρ_plot (1 + g_applied·10⁻⁶) + b_applied for a
+/// plot corrected at its source (M7b undone; exact to rounding), ρ_plot otherwise (bit for
+/// bit).
+pub fn measured_slant_range_m(plot: &Plot) -> f64 {
+    if plot.has(PlotFlags::CORRECTED_AT_SOURCE)
+        && (plot.applied_range_bias_m != 0.0 || plot.applied_range_gain_ppm != 0.0)
+    {
+        plot.slant_range_m * (1.0 + plot.applied_range_gain_ppm * 1e-6) + plot.applied_range_bias_m
+    } else {
+        plot.slant_range_m
+    }
+}
+
 /// Why a correction was not taken into the table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum CorrectionTableError {
-    /// `Correction::validate` failed (NaN, unknown radar, out of bounds, bad state, epoch 0).
+    /// `Correction::validate` failed (NaN, unknown radar, out of bounds, bad state, epoch 0,
+    /// bad parameter bits).
     #[error("invalid correction: {0}")]
     Invalid(#[from] CorrectionRejection),
     /// The epoch went backwards for this radar: a stale or replayed table.
@@ -229,6 +465,11 @@ pub enum CorrectionTableError {
         current: u64,
         got: u64,
     },
+    /// The table's header names another layout (a calibrator of another version).
+    #[error("correction table of layout version {got}; this process reads version {CORRECTION_LAYOUT_VERSION}")]
+    LayoutVersion { got: u32 },
+    #[error("correction table header counts {header} entries, the slice holds {slice}")]
+    Count { header: u32, slice: usize },
 }
 
 /// Counters of [`CorrectionTable::update`].
@@ -243,6 +484,11 @@ pub struct CorrectionTableStats {
     pub rejected_bad_state: u64,
     pub rejected_bad_epoch: u64,
     pub rejected_epoch_backwards: u64,
+    pub rejected_bad_flags: u64,
+    /// Whole tables refused because their header names another layout version
+    /// ([`CORRECTION_LAYOUT_VERSION`]) or a count that is not the slice's length; their
+    /// entries are not counted one by one.
+    pub rejected_tables: u64,
 }
 
 impl CorrectionTableStats {
@@ -253,6 +499,7 @@ impl CorrectionTableStats {
             + self.rejected_bad_state
             + self.rejected_bad_epoch
             + self.rejected_epoch_backwards
+            + self.rejected_bad_flags
     }
 }
 
@@ -285,12 +532,17 @@ impl CorrectionTable {
             Err(CorrectionTableError::EpochBackwards { .. }) => {
                 self.stats.rejected_epoch_backwards += 1
             }
+            // Not produced for one entry.
+            Err(CorrectionTableError::LayoutVersion { .. } | CorrectionTableError::Count { .. }) => {
+                self.stats.rejected_tables += 1
+            }
             Err(CorrectionTableError::Invalid(r)) => match r {
                 CorrectionRejection::UnknownRadar => self.stats.rejected_unknown_radar += 1,
                 CorrectionRejection::NonFinite => self.stats.rejected_non_finite += 1,
                 CorrectionRejection::OutOfBounds => self.stats.rejected_out_of_bounds += 1,
                 CorrectionRejection::BadState => self.stats.rejected_bad_state += 1,
                 CorrectionRejection::BadEpoch => self.stats.rejected_bad_epoch += 1,
+                CorrectionRejection::BadFlags => self.stats.rejected_bad_flags += 1,
             },
         }
         result
@@ -323,6 +575,30 @@ impl CorrectionTable {
             .iter()
             .filter(|c| self.update(c).is_ok())
             .count()
+    }
+
+    /// Takes a published table with its header: refused whole (and counted in
+    /// `rejected_tables`) when the header's layout version is not [`CORRECTION_LAYOUT_VERSION`]
+    /// or its count is not the slice's length; otherwise [`CorrectionTable::update_all`].
+    pub fn update_table(
+        &mut self,
+        header: &CorrectionHeader,
+        corrections: &[Correction],
+    ) -> Result<usize, CorrectionTableError> {
+        if header.layout_version != CORRECTION_LAYOUT_VERSION {
+            self.stats.rejected_tables += 1;
+            return Err(CorrectionTableError::LayoutVersion {
+                got: header.layout_version,
+            });
+        }
+        if header.count as usize != corrections.len() {
+            self.stats.rejected_tables += 1;
+            return Err(CorrectionTableError::Count {
+                header: header.count,
+                slice: corrections.len(),
+            });
+        }
+        Ok(self.update_all(corrections))
     }
 
     /// The latest valid correction of a radar, whatever its state.
@@ -481,5 +757,170 @@ mod tests {
         assert!((measured_azimuth_rad(&q) - 0.002).abs() < 1e-12);
         // A plot not corrected at source is its own measurement, bit for bit.
         assert_eq!(measured_azimuth_rad(&p).to_bits(), p.azimuth_rad.to_bits());
+    }
+
+    /// A converged correction with every parameter valid.
+    fn full(radar_id: RadarId, epoch: u64) -> Correction {
+        Correction {
+            range_bias_m: 60.0,
+            range_bias_sigma_m: 2.0,
+            range_gain_ppm: 25.0,
+            range_gain_sigma_ppm: 3.0,
+            time_bias_s: 0.25,
+            time_bias_sigma_s: 0.004,
+            valid: CorrectionParameters::ALL,
+            estimated: CorrectionParameters::ALL,
+            ..converged(radar_id, epoch, -0.004, 1e-4)
+        }
+    }
+
+    #[test]
+    fn range_and_time_parameters_are_validated() {
+        let radars = RadarSet::new([1]);
+        let good = full(1, 1);
+        assert_eq!(good.validate(&radars), Ok(()));
+        type Defect = (fn(&mut Correction), CorrectionRejection);
+        let cases: [Defect; 10] = [
+            (|c| c.range_bias_m = f64::NAN, CorrectionRejection::NonFinite),
+            (|c| c.time_bias_s = f64::INFINITY, CorrectionRejection::NonFinite),
+            (|c| c.range_gain_sigma_ppm = f64::NAN, CorrectionRejection::NonFinite),
+            (|c| c.range_gain_ppm = 1e6, CorrectionRejection::OutOfBounds),
+            (|c| c.range_bias_m = -1500.0, CorrectionRejection::OutOfBounds),
+            (|c| c.time_bias_s = 7.0, CorrectionRejection::OutOfBounds),
+            (|c| c.range_bias_sigma_m = -1.0, CorrectionRejection::OutOfBounds),
+            (|c| c.valid |= 1 << 5, CorrectionRejection::BadFlags),
+            (|c| c.estimated = 0, CorrectionRejection::BadFlags),
+            // A value for a parameter that is not applied.
+            (
+                |c| c.valid = CorrectionParameters::RANGE_BIAS,
+                CorrectionRejection::BadFlags,
+            ),
+        ];
+        for (mutate, want) in cases {
+            let mut c = good;
+            mutate(&mut c);
+            assert_eq!(c.validate(&radars), Err(want), "{c:?}");
+        }
+        // Estimated but unobservable: 0, σ ∞, not valid.
+        let held = Correction {
+            time_bias_s: 0.0,
+            time_bias_sigma_s: f64::INFINITY,
+            valid: CorrectionParameters::RANGE_BIAS | CorrectionParameters::RANGE_GAIN,
+            ..good
+        };
+        assert_eq!(held.validate(&radars), Ok(()));
+        assert_eq!(held.applied_time_bias_ns(), 0);
+        // A valid parameter's σ must be finite.
+        assert_eq!(
+            Correction {
+                range_bias_sigma_m: f64::INFINITY,
+                ..good
+            }
+            .validate(&radars),
+            Err(CorrectionRejection::NonFinite)
+        );
+    }
+
+    #[test]
+    fn bad_entries_are_counted_and_skipped_and_the_good_ones_kept() {
+        let mut t = CorrectionTable::new(RadarSet::new([1, 2, 3, 4]));
+        let nan = Correction {
+            range_bias_m: f64::NAN,
+            ..full(2, 1)
+        };
+        let huge_gain = Correction {
+            range_gain_ppm: 1e6,
+            ..full(3, 1)
+        };
+        let unknown = full(9, 1);
+        let table = [full(1, 1), nan, huge_gain, unknown, full(4, 1)];
+        let header = CorrectionHeader::new(1, 1, table.len() as u32);
+        assert_eq!(t.update_table(&header, &table), Ok(2));
+        assert_eq!(t.get(1).map(|c| c.range_gain_ppm), Some(25.0));
+        assert!(t.get(4).is_some());
+        assert!(t.get(2).is_none() && t.get(3).is_none());
+        let s = t.stats();
+        assert_eq!(
+            (
+                s.accepted,
+                s.rejected_non_finite,
+                s.rejected_out_of_bounds,
+                s.rejected_unknown_radar
+            ),
+            (2, 1, 1, 1)
+        );
+        assert_eq!(s.rejected_total(), 3);
+    }
+
+    #[test]
+    fn a_table_of_another_layout_version_is_refused_whole() {
+        let mut t = CorrectionTable::new(RadarSet::new([1]));
+        let table = [full(1, 1)];
+        let old = CorrectionHeader {
+            layout_version: 1,
+            ..CorrectionHeader::new(1, 1, 1)
+        };
+        let err = t.update_table(&old, &table).unwrap_err();
+        assert_eq!(err, CorrectionTableError::LayoutVersion { got: 1 });
+        assert!(err.to_string().contains("layout version 1"), "{err}");
+        // A v1 publisher's header has 0 in these bytes (its `_reserved`).
+        let v1 = CorrectionHeader {
+            layout_version: 0,
+            ..CorrectionHeader::new(1, 1, 1)
+        };
+        assert!(t.update_table(&v1, &table).is_err());
+        let short = CorrectionHeader::new(1, 1, 2);
+        assert!(t.update_table(&short, &table).is_err());
+        assert!(t.get(1).is_none());
+        assert_eq!(t.stats().rejected_tables, 3);
+        assert_eq!(t.update_table(&CorrectionHeader::new(1, 1, 1), &table), Ok(1));
+    }
+
+    #[test]
+    fn range_and_time_are_corrected_once_and_undone() {
+        let c = full(1, 7);
+        let p = Plot {
+            radar_id: 1,
+            azimuth_rad: 1.0,
+            slant_range_m: 150_000.0,
+            measured_utc_ns: 1_000_000_000_000,
+            ..Default::default()
+        };
+        let m = corrected_measurement(&p, &c);
+        // (150 000 − 60) / (1 + 25e-6)
+        assert!((m.slant_range_m - 149_936.251_593_7).abs() < 1e-6, "{m:?}");
+        assert_eq!(m.t_utc_ns, 1_000_000_000_000 - 250_000_000);
+        assert!((m.azimuth.radians() - 0.996).abs() < 1e-12);
+        // M7b: the source's plot fuses as M7a's, bit for bit; the stamp is unchanged.
+        let q = corrected_at_source(&p, &c);
+        assert_eq!(q.measured_utc_ns, p.measured_utc_ns);
+        assert_eq!(q.applied_time_bias_ns, 250_000_000);
+        assert_eq!(
+            (q.applied_range_bias_m, q.applied_range_gain_ppm),
+            (60.0, 25.0)
+        );
+        assert_eq!(q.validate(&RadarSet::new([1])), Ok(()));
+        let n = source_corrected_measurement(&q);
+        assert_eq!(n.slant_range_m.to_bits(), m.slant_range_m.to_bits());
+        assert_eq!(n.azimuth.radians().to_bits(), m.azimuth.radians().to_bits());
+        assert_eq!(n.t_utc_ns, m.t_utc_ns);
+        // Undone (the calibrator's raw measurement).
+        assert!((measured_slant_range_m(&q) - 150_000.0).abs() < 1e-9);
+        assert!((measured_azimuth_rad(&q) - 1.0).abs() < 1e-12);
+        assert_eq!(measured_slant_range_m(&p).to_bits(), p.slant_range_m.to_bits());
+        // Parameters not valid are not applied.
+        let azimuth_only = Correction {
+            range_bias_m: 0.0,
+            range_gain_ppm: 0.0,
+            time_bias_s: 0.0,
+            valid: 0,
+            ..c
+        };
+        let a = corrected_measurement(&p, &azimuth_only);
+        assert_eq!(a.slant_range_m, p.slant_range_m);
+        assert_eq!(a.t_utc_ns, p.measured_utc_ns);
+        // σ of the range correction over the valid parameters.
+        assert!((c.range_sigma_m(100_000.0) - (4.0f64 + 0.09).sqrt()).abs() < 1e-12);
+        assert_eq!(azimuth_only.range_sigma_m(100_000.0), 0.0);
     }
 }

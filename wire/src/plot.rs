@@ -2,7 +2,9 @@
 //! batch of plots.
 
 use crate::check::MAX_FORWARD_JUMP_NS;
-use crate::correction::MAX_AZIMUTH_CORRECTION_RAD;
+use crate::correction::{
+    MAX_AZIMUTH_CORRECTION_RAD, MAX_RANGE_BIAS_M, MAX_RANGE_GAIN_PPM, MAX_TIME_BIAS_S,
+};
 use crate::radar::{RadarId, RadarSet};
 use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
@@ -22,8 +24,10 @@ impl PlotFlags {
     pub const MODE_3A_VALID: u32 = 1 << 2;
     /// `track_number` holds the radar's own track number.
     pub const TRACK_NUMBER_VALID: u32 = 1 << 3;
-    /// The plot was corrected at its source (method rule M7b):
-    /// `azimuth_rad` already includes `applied_correction_rad` of `correction_epoch`.
+    /// The plot was corrected at its source (method rule M7b): `azimuth_rad` and
+    /// `slant_range_m` already include the correction of `correction_epoch`
+    /// (`applied_correction_rad`, `applied_range_bias_m`, `applied_range_gain_ppm`); its
+    /// time is fused at `measured_utc_ns − applied_time_bias_ns` (wire/src/correction.rs).
     pub const CORRECTED_AT_SOURCE: u32 = 1 << 4;
     /// Simulated plot: `truth_id` is the simulator's aircraft id (evaluator only).
     pub const SIMULATED: u32 = 1 << 5;
@@ -37,13 +41,18 @@ impl PlotFlags {
 
 /// One radar plot (detection), fixed size, no pointers.
 ///
-/// Angles are as *measured* by the radar (biased by its alignment error),
-/// unless [`PlotFlags::CORRECTED_AT_SOURCE`] is set.
+/// Azimuth and range are as *measured* by the radar (with its registration errors), unless
+/// [`PlotFlags::CORRECTED_AT_SOURCE`] is set; the time is always the radar's own stamp.
+///
+/// Layout version 2 (104 bytes): version 1 (80 bytes) had no range or time correction at
+/// source. The type name carries the version, so a process of the other layout cannot open the
+/// plots services.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::Plot::v1")]
+#[type_name("boresight::Plot::v2")]
 pub struct Plot {
-    /// Measurement time: the instant the beam crossed the target, UTC ns since the Unix epoch.
+    /// Measurement time: the instant the beam crossed the target, UTC ns since the Unix epoch,
+    /// by the radar's clock (time-stamp offset included; never corrected at source).
     pub measured_utc_ns: i64,
     /// When the plot was handed to shared memory, CLOCK_MONOTONIC ns (latency).
     pub published_mono_ns: u64,
@@ -57,6 +66,13 @@ pub struct Plot {
     pub applied_correction_rad: f64,
     /// Epoch of the correction applied at the source (M7b); 0 = none.
     pub correction_epoch: u64,
+    /// The range offset taken out at the source (M7b), metres; 0 otherwise.
+    pub applied_range_bias_m: f64,
+    /// The range gain taken out at the source (M7b), ppm; 0 otherwise.
+    pub applied_range_gain_ppm: f64,
+    /// The source's time-stamp offset (M7b), ns: the plot was measured at
+    /// `measured_utc_ns − applied_time_bias_ns`; 0 otherwise.
+    pub applied_time_bias_ns: i64,
     /// Simulator truth id (evaluator only; never used by calibrator or integrator); 0 = none.
     pub truth_id: u64,
     /// Reporting radar.
@@ -73,7 +89,7 @@ pub struct Plot {
     pub flags: u32,
 }
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
-const _: () = assert!(std::mem::size_of::<Plot>() == 80 && std::mem::align_of::<Plot>() == 8);
+const _: () = assert!(std::mem::size_of::<Plot>() == 104 && std::mem::align_of::<Plot>() == 8);
 
 impl Default for Plot {
     fn default() -> Self {
@@ -85,6 +101,9 @@ impl Default for Plot {
             azimuth_rad: 0.0,
             applied_correction_rad: 0.0,
             correction_epoch: 0,
+            applied_range_bias_m: 0.0,
+            applied_range_gain_ppm: 0.0,
+            applied_time_bias_ns: 0,
             truth_id: 0,
             radar_id: 0,
             flight_level_qfl: 0,
@@ -115,7 +134,7 @@ pub enum PlotRejection {
     BadFlags,
     #[error("Mode S address wider than 24 bits or Mode 3/A wider than 12 bits")]
     BadIdentity,
-    #[error("applied correction larger than {MAX_AZIMUTH_CORRECTION_RAD} rad")]
+    #[error("applied correction beyond {MAX_AZIMUTH_CORRECTION_RAD} rad, {MAX_RANGE_BIAS_M} m, {MAX_RANGE_GAIN_PPM} ppm or {MAX_TIME_BIAS_S} s")]
     CorrectionOutOfBounds,
     #[error("measurement time earlier than the radar's previous plot (time running backwards)")]
     TimeBackwards,
@@ -192,7 +211,9 @@ impl Plot {
         }
         if !(self.slant_range_m.is_finite()
             && self.azimuth_rad.is_finite()
-            && self.applied_correction_rad.is_finite())
+            && self.applied_correction_rad.is_finite()
+            && self.applied_range_bias_m.is_finite()
+            && self.applied_range_gain_ppm.is_finite())
         {
             return Err(PlotRejection::NonFinite);
         }
@@ -213,7 +234,11 @@ impl Plot {
         let corrected = self.has(PlotFlags::CORRECTED_AT_SOURCE);
         if self.flags & !PlotFlags::ALL != 0
             || corrected != (self.correction_epoch != 0)
-            || (!corrected && self.applied_correction_rad != 0.0)
+            || (!corrected
+                && (self.applied_correction_rad != 0.0
+                    || self.applied_range_bias_m != 0.0
+                    || self.applied_range_gain_ppm != 0.0
+                    || self.applied_time_bias_ns != 0))
             || self.has(PlotFlags::SIMULATED) != (self.truth_id != 0)
         {
             return Err(PlotRejection::BadFlags);
@@ -223,7 +248,11 @@ impl Plot {
         {
             return Err(PlotRejection::BadIdentity);
         }
-        if self.applied_correction_rad.abs() > MAX_AZIMUTH_CORRECTION_RAD {
+        if self.applied_correction_rad.abs() > MAX_AZIMUTH_CORRECTION_RAD
+            || self.applied_range_bias_m.abs() > MAX_RANGE_BIAS_M
+            || self.applied_range_gain_ppm.abs() > MAX_RANGE_GAIN_PPM
+            || self.applied_time_bias_ns.unsigned_abs() > (MAX_TIME_BIAS_S * 1e9) as u64
+        {
             return Err(PlotRejection::CorrectionOutOfBounds);
         }
         Ok(())
@@ -302,7 +331,7 @@ pub(crate) mod tests {
         let radars = RadarSet::new([1, 2]);
         assert_eq!(good().validate(&radars), Ok(()));
         type Defect = (fn(&mut Plot), PlotRejection);
-        let cases: [Defect; 10] = [
+        let cases: [Defect; 13] = [
             (|p| p.radar_id = 9, PlotRejection::UnknownRadar),
             (|p| p.slant_range_m = f64::NAN, PlotRejection::NonFinite),
             (|p| p.azimuth_rad = f64::INFINITY, PlotRejection::NonFinite),
@@ -319,6 +348,19 @@ pub(crate) mod tests {
                 PlotRejection::BadIdentity,
             ),
             (|p| p.correction_epoch = 3, PlotRejection::BadFlags),
+            (|p| p.applied_time_bias_ns = 5, PlotRejection::BadFlags),
+            (
+                |p| p.applied_range_gain_ppm = f64::NAN,
+                PlotRejection::NonFinite,
+            ),
+            (
+                |p| {
+                    p.flags |= PlotFlags::CORRECTED_AT_SOURCE;
+                    p.correction_epoch = 1;
+                    p.applied_range_gain_ppm = 1e6;
+                },
+                PlotRejection::CorrectionOutOfBounds,
+            ),
         ];
         for (mutate, want) in cases {
             let mut p = good();

@@ -131,6 +131,23 @@ pub fn config_with_prefix(prefix: &str) -> Result<Config, ServiceError> {
     Ok(cfg)
 }
 
+/// iceoryx2 refuses a service whose payload type name differs from the opener's: with the
+/// pinned, versioned type names (`boresight::Correction::v2`, `boresight::Plot::v2`) that is a
+/// process built against another wire layout. Says so, instead of the bare variant name.
+fn layout_hint(cause: String) -> String {
+    if cause.contains("IncompatibleTypes") {
+        format!(
+            "{cause}: the service exists with another payload layout (a process built against \
+             another wire layout version is running under this prefix; this one reads \
+             Correction layout v{}, {})",
+            crate::correction::CORRECTION_LAYOUT_VERSION,
+            "boresight::Plot::v2"
+        )
+    } else {
+        cause
+    }
+}
+
 fn service_name(name: &'static str) -> Result<ServiceName, ServiceError> {
     ServiceName::new(name).map_err(|e| ServiceError::Service {
         service: name,
@@ -189,7 +206,7 @@ impl Services {
             .open_or_create()
             .map_err(|e| ServiceError::Service {
                 service: CORRECTIONS_SERVICE,
-                cause: format!("{e:?}"),
+                cause: layout_hint(format!("{e:?}")),
             })?;
         let targets = node
             .service_builder(&service_name(TARGETS_SERVICE)?)
@@ -237,7 +254,7 @@ impl Services {
             .open_or_create()
             .map_err(|e| ServiceError::Service {
                 service: PLOTS_SERVICE,
-                cause: format!("{name}: {e:?}"),
+                cause: layout_hint(format!("{name}: {e:?}")),
             })
     }
 
