@@ -44,12 +44,7 @@ fn fused(prefix: &str, scenario: &str, at_source: bool) -> (Vec<Target>, serde_j
         .correction_publisher()
         .expect("correction publisher");
     let mut sample = corrections.loan_slice_uninit(table.len()).expect("loan");
-    *sample.user_header_mut() = CorrectionHeader {
-        epoch: 1,
-        published_mono_ns: 1,
-        count: 3,
-        _reserved: 0,
-    };
+    *sample.user_header_mut() = CorrectionHeader::new(1, 1, 3);
     sample.write_from_fn(|i| table[i]).send().expect("send");
     let mut targets_sub = services.target_receiver().expect("target subscriber");
 

@@ -18,7 +18,7 @@
 //! plot, so the process's plot check continues too ([`Calibrator::plot_check`]).
 
 use boresight_geo::{Ecef, Geodetic, Stereographic};
-use boresight_wire::correction::measured_azimuth_rad;
+use boresight_wire::correction::{measured_azimuth_rad, measured_slant_range_m};
 use boresight_wire::{
     Correction, CorrectionState, Plot, PlotCheck, PlotOrderCheck, PlotRejection, RadarId, RadarSet,
     RadarSite, SystemOrigin,
@@ -201,42 +201,10 @@ impl RadarEstimate {
         }
     }
 
-    /// The published form. A correction beyond the wire contract's bound
-    /// ([`boresight_wire::correction::MAX_AZIMUTH_CORRECTION_RAD`]) is not an
-    /// alignment error: it is published as unobservable (correction 0, σ ∞) rather
-    /// than clamped. NaN marks the missing CRLB and running-mean σ, as the wire
-    /// contract specifies.
+    /// The published form ([`crate::correction::published_correction`]: the azimuth, and the
+    /// joint estimator's observable range and time parameters).
     pub fn to_correction(&self, epoch: u64, valid_from_utc_ns: i64) -> Correction {
-        let sel = self.selected_estimate();
-        let plausible =
-            sel.correction_rad.abs() <= boresight_wire::correction::MAX_AZIMUTH_CORRECTION_RAD;
-        let (state, correction, sigma) =
-            if self.state == CorrectionState::Unobservable || !plausible {
-                (CorrectionState::Unobservable, 0.0, f64::INFINITY)
-            } else {
-                (self.state, sel.correction_rad, sel.sigma_rad)
-            };
-        Correction {
-            epoch,
-            valid_from_utc_ns,
-            azimuth_correction_rad: correction,
-            azimuth_sigma_rad: sigma,
-            crlb_sigma_rad: self.crlb_sigma_rad.unwrap_or(f64::NAN),
-            running_mean_correction_rad: self.running_mean.correction_rad,
-            running_mean_sigma_rad: if self.running_mean.sigma_rad.is_finite() {
-                self.running_mean.sigma_rad
-            } else {
-                f64::NAN
-            },
-            range_correction_m: 0.0,
-            range_sigma_m: 0.0,
-            samples_used: self.samples_used,
-            samples_rejected: self.samples_rejected,
-            radar_id: self.radar_id,
-            state: state as u8,
-            range_valid: 0,
-            _reserved: 0,
-        }
+        crate::correction::published_correction(self, epoch, valid_from_utc_ns)
     }
 }
 
@@ -381,8 +349,8 @@ impl Calibrator {
     /// the engine does not check again). Plots are expected in global measurement-time order
     /// (each radar's in order, and across radars as the role's watermarks give them). A plot
     /// corrected at its source (M7b) has its applied correction taken out again first
-    /// ([`measured_azimuth_rad`]), so the engine always estimates the radar's raw alignment
-    /// error. Returns what the samples completed by this plot did, or
+    /// ([`measured_azimuth_rad`], [`measured_slant_range_m`]; the stamp is always the radar's
+    /// own), so the engine always estimates the radar's raw errors. Returns what the samples completed by this plot did, or
     /// [`PlotRejection::UnknownRadar`] for a plot of a radar the engine was not made for.
     pub fn process_plot(&mut self, plot: &Plot) -> Result<ProcessOutcome, PlotRejection> {
         self.stats.plots_received += 1;
@@ -402,6 +370,7 @@ impl Calibrator {
         }
         let raw = Plot {
             azimuth_rad: measured_azimuth_rad(plot),
+            slant_range_m: measured_slant_range_m(plot),
             ..*plot
         };
         let samples = self

@@ -82,8 +82,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if !flag("--uncorrected") {
         for (k, r) in scenario.radars.iter().enumerate() {
-            // The injected azimuth and range offset as a converged correction (gain and time
-            // offset have no place in the table).
+            // The injected azimuth and range offset as a converged correction (the table could
+            // also carry the gain and time offset; this replay keeps to these two).
             table.update(&Correction {
                 epoch: k as u64 + 1,
                 valid_from_utc_ns: 1,
@@ -92,14 +92,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 crlb_sigma_rad: f64::NAN,
                 running_mean_correction_rad: 0.0,
                 running_mean_sigma_rad: 0.0,
-                range_correction_m: -r.range_bias_m,
-                range_sigma_m: 5.0,
+                range_bias_m: r.range_bias_m,
+                range_bias_sigma_m: 5.0,
                 samples_used: 1,
                 samples_rejected: 0,
                 radar_id: r.site.id,
                 state: 2,
-                range_valid: 1,
-                _reserved: 0,
+                valid: boresight_wire::CorrectionParameters::RANGE_BIAS,
+                estimated: boresight_wire::CorrectionParameters::RANGE_BIAS,
+                ..Default::default()
             })?;
         }
     }

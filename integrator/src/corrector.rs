@@ -36,10 +36,13 @@ pub enum AppliedCorrection {
 pub struct CorrectedPlot {
     pub slant_range_m: f64,
     pub azimuth: Azimuth,
+    /// The time the plot is fused at, UTC ns: its stamp less the radar's time-stamp offset
+    /// when one is applied.
+    pub t_utc_ns: i64,
     /// Standard deviation of the azimuth error left after correction (the alignment
     /// uncertainty), radians; added to the radar's random σ_θ in quadrature.
     pub bias_sigma_rad: f64,
-    /// Same for the range (from an estimated range correction), metres.
+    /// Same for the range (from an estimated range offset and gain), metres.
     pub range_bias_sigma_m: f64,
     pub applied: AppliedCorrection,
 }
@@ -47,9 +50,13 @@ pub struct CorrectedPlot {
 /// The role. Equations (docs/architecture.md, "Sign convention": bias = measured − true,
 /// correction = −bias):
 ///
-/// θ_fused = θ_measured + c  (M6/M7a, c = `azimuth_correction_rad` of the radar's converged correction)
+/// θ_fused = θ_measured + c,  ρ_fused = (ρ_measured − b_r)/(1 + g·10⁻⁶),  t_fused = t_stamp − τ
+///   (M6/M7a, with the radar's converged correction's valid parameters,
+///   [`boresight_wire::correction::corrected_measurement`])
 ///
-/// θ_fused = θ_plot          (M7b: the plot says `CORRECTED_AT_SOURCE`; the source already added c)
+/// θ_fused = θ_plot, ρ_fused = ρ_plot, t_fused = t_stamp − τ_applied
+///   (M7b: the plot says `CORRECTED_AT_SOURCE`; the source already corrected it,
+///   [`boresight_wire::correction::source_corrected_measurement`])
 ///
 /// and the residual alignment uncertainty σ_b that the measurement model adds to σ_θ:
 /// R_xy = J diag(σ_r² + σ_rb², σ_θ² + σ_b²) Jᵀ.

@@ -316,6 +316,7 @@ mod tests {
         CorrectedPlot {
             slant_range_m: rho,
             azimuth: Azimuth::from_radians(az),
+            t_utc_ns: 1,
             bias_sigma_rad: 0.0,
             range_bias_sigma_m: 0.0,
             applied: AppliedCorrection::None,

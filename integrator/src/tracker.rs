@@ -477,7 +477,8 @@ impl Tracker {
         Ok(Measurement {
             z: placed.z,
             r: placed.r,
-            t_utc_ns: plot.measured_utc_ns,
+            // The corrector's time: the stamp less the radar's time-stamp offset (M7a/M7b).
+            t_utc_ns: corrected.t_utc_ns,
             origin: PlotOrigin {
                 radar_id: plot.radar_id,
                 radar_index: index,
@@ -516,6 +517,7 @@ impl Tracker {
         let corrected = CorrectedPlot {
             slant_range_m: p.slant_range_m,
             azimuth: Azimuth::from_radians(p.azimuth_rad),
+            t_utc_ns: m.t_utc_ns,
             bias_sigma_rad: p.bias_sigma_rad,
             range_bias_sigma_m: p.range_bias_sigma_m,
             applied: AppliedCorrection::None,

@@ -35,14 +35,15 @@ fn true_corrections(s: &Scenario) -> CorrectionTable {
                 crlb_sigma_rad: f64::NAN,
                 running_mean_correction_rad: 0.0,
                 running_mean_sigma_rad: 0.0,
-                range_correction_m: -r.range_bias_m,
-                range_sigma_m: 5.0,
+                range_bias_m: r.range_bias_m,
+                range_bias_sigma_m: 5.0,
                 samples_used: 1,
                 samples_rejected: 0,
                 radar_id: r.site.id,
                 state: 2,
-                range_valid: 1,
-                _reserved: 0,
+                valid: boresight_wire::CorrectionParameters::RANGE_BIAS,
+                estimated: boresight_wire::CorrectionParameters::RANGE_BIAS,
+                ..Default::default()
             })
             .expect("valid correction");
     }

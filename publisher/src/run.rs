@@ -39,7 +39,12 @@ pub struct PublisherStats {
     /// Plots corrected at the source (M7b), and correction tables received.
     pub plots_corrected: u64,
     pub correction_tables_received: u64,
+    /// Correction entries rejected (NaN, unknown radar, out of bounds, ...); the good entries
+    /// of the same table are used.
     pub corrections_rejected: u64,
+    /// Whole correction tables refused (another layout version, a wrong count).
+    #[serde(default)]
+    pub correction_tables_rejected: u64,
     /// True when a termination signal ended the run before the source was exhausted.
     pub terminated: bool,
     /// Plots of the source that were never sent because the run ended early (a simulated
@@ -295,7 +300,7 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
     // before its first plot; without a calibrator it starts uncorrected after a short wait.
     if let Some(corrector) = &mut m7b {
         let wait_start = Instant::now();
-        while corrector.current.is_none() && wait_start.elapsed() < CORRECTION_TABLE_WAIT {
+        while corrector.current().is_none() && wait_start.elapsed() < CORRECTION_TABLE_WAIT {
             corrector.poll(&mut stats);
             if boresight_wire::signals::pause(&services.node, Duration::from_millis(2)) {
                 stats.terminated = true;
@@ -347,17 +352,24 @@ pub fn run(cfg: &PublisherConfig) -> Result<PublisherStats, PublisherError> {
 }
 
 /// Method rule M7b at the radar: the latest *converged* correction of this radar from the
-/// calibrator's table is added to every plot's azimuth before it is published, and the plot
-/// is marked `CORRECTED_AT_SOURCE` with the correction and its epoch, so the integrator never
-/// corrects it twice. Without a converged correction, plots go out uncorrected (the
-/// integrator then fuses them with a widened covariance). The plot is corrected with the wire
-/// contract's arithmetic ([`boresight_wire::correction::corrected_at_source`]), the same the
-/// integrator's central corrector uses (M7a), so both modes give the same fused output.
+/// calibrator's table is applied to every plot before it is published (azimuth, range offset
+/// and gain, and the time-stamp offset, each only when the correction marks it valid), and the
+/// plot is marked `CORRECTED_AT_SOURCE` with what was applied and the correction's epoch, so
+/// the integrator never corrects it twice. Without a converged correction, plots go out
+/// uncorrected (the integrator then fuses them with a widened covariance). The plot is
+/// corrected with the wire contract's arithmetic
+/// ([`boresight_wire::correction::corrected_at_source`]), the same the integrator's central
+/// corrector uses (M7a), so both modes give the same fused output.
+///
+/// Every table is taken into a [`CorrectionTable`](boresight_wire::CorrectionTable), as the
+/// integrator does: every entry validated (any radar's: a table with NaN, an unknown radar or
+/// a gain of 10⁶ ppm is a defective table, counted per entry in `corrections_rejected`), the
+/// good entries kept, a table of another layout version refused whole
+/// (`correction_tables_rejected`).
 pub struct SourceCorrector {
     subscriber: boresight_wire::services::CorrectionSubscriber,
-    radars: boresight_wire::RadarSet,
+    table: boresight_wire::CorrectionTable,
     radar_id: RadarId,
-    current: Option<boresight_wire::Correction>,
 }
 
 impl SourceCorrector {
@@ -368,39 +380,46 @@ impl SourceCorrector {
     ) -> Result<Self, PublisherError> {
         Ok(Self {
             subscriber: services.correction_subscriber()?,
-            radars: boresight_wire::RadarSet::new(scenario.radar_ids()),
+            table: boresight_wire::CorrectionTable::new(boresight_wire::RadarSet::new(
+                scenario.radar_ids(),
+            )),
             radar_id,
-            current: None,
         })
     }
 
-    /// Takes in every waiting correction table; keeps this radar's newest valid entry.
+    /// Takes in every waiting correction table.
     pub fn poll(&mut self, stats: &mut PublisherStats) {
         while let Ok(Some(sample)) = self.subscriber.receive() {
             stats.correction_tables_received += 1;
-            for c in sample
-                .payload()
-                .iter()
-                .filter(|c| c.radar_id == self.radar_id)
-            {
-                if c.validate(&self.radars).is_err()
-                    || self.current.is_some_and(|old| old.epoch >= c.epoch)
-                {
-                    stats.corrections_rejected += 1;
-                    continue;
-                }
-                self.current = Some(*c);
-            }
+            self.take(sample.user_header(), sample.payload(), stats);
         }
     }
 
+    /// Takes one table (validated, counted; module documentation).
+    pub fn take(
+        &mut self,
+        header: &boresight_wire::CorrectionHeader,
+        corrections: &[boresight_wire::Correction],
+        stats: &mut PublisherStats,
+    ) {
+        let _ = self.table.update_table(header, corrections);
+        let s = self.table.stats();
+        stats.corrections_rejected = s.rejected_total();
+        stats.correction_tables_rejected = s.rejected_tables;
+    }
+
+    /// This radar's newest valid correction, whatever its state.
+    pub fn current(&self) -> Option<&boresight_wire::Correction> {
+        self.table.get(self.radar_id)
+    }
+
     pub fn apply(&self, plot: &Plot, stats: &mut PublisherStats) -> Plot {
-        match self.current {
-            Some(c) if c.state() == Some(boresight_wire::CorrectionState::Converged) => {
+        match self.table.converged(self.radar_id) {
+            Some(c) => {
                 stats.plots_corrected += 1;
-                boresight_wire::correction::corrected_at_source(plot, &c)
+                boresight_wire::correction::corrected_at_source(plot, c)
             }
-            _ => *plot,
+            None => *plot,
         }
     }
 }

@@ -291,12 +291,8 @@ impl Shell {
             .publisher
             .loan_slice_uninit(table.len())
             .map_err(|e| CalibratorRoleError::Publish(format!("{e:?}")))?;
-        *sample.user_header_mut() = CorrectionHeader {
-            epoch: self.epoch,
-            published_mono_ns: monotonic_ns(),
-            count: table.len() as u32,
-            _reserved: 0,
-        };
+        *sample.user_header_mut() =
+            CorrectionHeader::new(self.epoch, monotonic_ns(), table.len() as u32);
         let sample = sample.write_from_fn(|i| table[i]);
         sample
             .send()

@@ -2,27 +2,28 @@
 
 use super::{AppliedCorrection, CorrectedPlot, CorrectionTable, Corrector};
 use boresight_geo::Azimuth;
-use boresight_wire::correction::corrected_azimuth;
+use boresight_wire::correction::{corrected_measurement, source_corrected_measurement};
 use boresight_wire::{Plot, PlotFlags};
 
-/// M7a: θ_fused = θ_measured + c with c the latest *converged* correction of the plot's radar,
-/// σ_b = that correction's `azimuth_sigma_rad`.
+/// M7a: the latest *converged* correction of the plot's radar is applied with the wire
+/// contract's arithmetic ([`corrected_measurement`]): θ + c, (ρ − b_r)/(1 + g·10⁻⁶), t − τ, each
+/// parameter only when the correction marks it valid; σ_b = its `azimuth_sigma_rad`,
+/// σ_rb = [`Correction::range_sigma_m`](boresight_wire::Correction::range_sigma_m) at the
+/// plot's range.
 ///
 /// M7b: a plot flagged `CORRECTED_AT_SOURCE` already contains its source's correction; it is
-/// never corrected twice (θ_fused = θ_plot), and σ_b is the σ of the table's converged
-/// correction of that radar (the source applies the same table), or
-/// `unconverged_bias_sigma_rad` when the table has none.
+/// never corrected twice: azimuth and range as they are, time stamp − `applied_time_bias_ns`
+/// ([`source_corrected_measurement`]). σ_b, σ_rb are those of the table's converged correction
+/// of that radar (the source applies the same table), or `unconverged_bias_sigma_rad` and 0
+/// when the table has none.
 ///
 /// A radar without a converged correction (none yet, warming up, unobservable) is fused
 /// uncorrected, with σ_b = `unconverged_bias_sigma_rad`: the prior bound on an alignment
 /// error, so its plots still associate; it is never dropped.
 ///
-/// A converged correction that also estimates range (`range_valid == 1`) corrects the range:
-/// ρ_fused = ρ_measured + `range_correction_m`, σ_rb = `range_sigma_m`. Plots carry no record of
-/// a range correction at source, so range is always corrected here (M7a only).
-///
-/// M7a and M7b give bit-identical output: both compute θ_measured + c with
-/// [`corrected_azimuth`] (the wire contract's arithmetic), with the same converged c.
+/// M7a and M7b give bit-identical output: both compute the corrected azimuth, range and time
+/// with [`corrected_measurement`] (M7b at the radar, through `corrected_at_source`), with the
+/// same converged correction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CentralCorrector {
     pub unconverged_bias_sigma_rad: f64,
@@ -31,36 +32,36 @@ pub struct CentralCorrector {
 impl Corrector for CentralCorrector {
     fn correct(&self, plot: &Plot, table: &CorrectionTable) -> CorrectedPlot {
         let converged = table.converged(plot.radar_id);
-        let (slant_range_m, range_bias_sigma_m) = match converged {
-            Some(c) if c.range_valid == 1 => {
-                (plot.slant_range_m + c.range_correction_m, c.range_sigma_m)
-            }
-            _ => (plot.slant_range_m, 0.0),
-        };
-        let (azimuth, bias_sigma_rad, applied) = if plot.has(PlotFlags::CORRECTED_AT_SOURCE) {
+        let (m, applied) = if plot.has(PlotFlags::CORRECTED_AT_SOURCE) {
             (
-                Azimuth::from_radians(plot.azimuth_rad),
-                converged.map_or(self.unconverged_bias_sigma_rad, |c| c.azimuth_sigma_rad),
+                source_corrected_measurement(plot),
                 AppliedCorrection::AtSource {
                     epoch: plot.correction_epoch,
                 },
             )
         } else if let Some(c) = converged {
             (
-                corrected_azimuth(plot.azimuth_rad, c.azimuth_correction_rad),
-                c.azimuth_sigma_rad,
+                corrected_measurement(plot, c),
                 AppliedCorrection::Central { epoch: c.epoch },
             )
         } else {
             (
-                Azimuth::from_radians(plot.azimuth_rad),
-                self.unconverged_bias_sigma_rad,
+                boresight_wire::correction::CorrectedMeasurement {
+                    slant_range_m: plot.slant_range_m,
+                    azimuth: Azimuth::from_radians(plot.azimuth_rad),
+                    t_utc_ns: plot.measured_utc_ns,
+                },
                 AppliedCorrection::None,
             )
         };
+        let (bias_sigma_rad, range_bias_sigma_m) = match converged {
+            Some(c) => (c.azimuth_sigma_rad, c.range_sigma_m(m.slant_range_m)),
+            None => (self.unconverged_bias_sigma_rad, 0.0),
+        };
         CorrectedPlot {
-            slant_range_m,
-            azimuth,
+            slant_range_m: m.slant_range_m,
+            azimuth: m.azimuth,
+            t_utc_ns: m.t_utc_ns,
             bias_sigma_rad,
             range_bias_sigma_m,
             applied,
@@ -71,7 +72,7 @@ impl Corrector for CentralCorrector {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use boresight_wire::{Correction, CorrectionState, RadarSet};
+    use boresight_wire::{Correction, CorrectionParameters, CorrectionState, RadarSet};
 
     fn table(state: CorrectionState) -> CorrectionTable {
         let mut t = CorrectionTable::new(RadarSet::new([1, 2]));
@@ -146,22 +147,56 @@ mod tests {
         );
     }
 
-    #[test]
-    fn an_estimated_range_correction_is_applied() {
+    fn full_table() -> (CorrectionTable, Correction) {
         let mut t = CorrectionTable::new(RadarSet::new([1]));
-        t.update(&Correction {
-            epoch: 1,
+        let c = Correction {
+            epoch: 3,
             radar_id: 1,
+            azimuth_correction_rad: -0.002,
             azimuth_sigma_rad: 1e-4,
-            range_correction_m: -40.0,
-            range_sigma_m: 5.0,
-            range_valid: 1,
+            range_bias_m: 40.0,
+            range_bias_sigma_m: 5.0,
+            range_gain_ppm: 20.0,
+            range_gain_sigma_ppm: 2.0,
+            time_bias_s: -0.15,
+            time_bias_sigma_s: 0.003,
+            valid: CorrectionParameters::ALL,
+            estimated: CorrectionParameters::ALL,
             state: CorrectionState::Converged as u8,
             ..Default::default()
-        })
-        .unwrap();
+        };
+        t.update(&c).unwrap();
+        (t, c)
+    }
+
+    #[test]
+    fn range_offset_gain_and_time_offset_are_applied() {
+        let (t, _) = full_table();
         let out = C.correct(&plot(1.0), &t);
-        assert_eq!(out.slant_range_m, 1e5 - 40.0);
-        assert_eq!(out.range_bias_sigma_m, 5.0);
+        assert!((out.slant_range_m - (1e5 - 40.0) / (1.0 + 20e-6)).abs() < 1e-9);
+        assert_eq!(out.t_utc_ns, 1 + 150_000_000);
+        assert!((out.azimuth.radians() - 0.998).abs() < 1e-12);
+        let sigma = (25.0f64 + (out.slant_range_m * 2e-6).powi(2)).sqrt();
+        assert!((out.range_bias_sigma_m - sigma).abs() < 1e-12);
+        assert_eq!(out.applied, AppliedCorrection::Central { epoch: 3 });
+    }
+
+    #[test]
+    fn m7a_and_m7b_fuse_the_same_range_azimuth_and_time() {
+        let (t, c) = full_table();
+        let p = plot(0.5);
+        let central = C.correct(&p, &t);
+        let at_source = C.correct(&boresight_wire::correction::corrected_at_source(&p, &c), &t);
+        assert_eq!(central.slant_range_m.to_bits(), at_source.slant_range_m.to_bits());
+        assert_eq!(
+            central.azimuth.radians().to_bits(),
+            at_source.azimuth.radians().to_bits()
+        );
+        assert_eq!(central.t_utc_ns, at_source.t_utc_ns);
+        assert_eq!(
+            (central.bias_sigma_rad, central.range_bias_sigma_m),
+            (at_source.bias_sigma_rad, at_source.range_bias_sigma_m)
+        );
+        assert_eq!(at_source.applied, AppliedCorrection::AtSource { epoch: 3 });
     }
 }

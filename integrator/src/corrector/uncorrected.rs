@@ -2,16 +2,17 @@
 
 use super::{AppliedCorrection, CorrectedPlot, CorrectionTable, Corrector};
 use boresight_geo::Azimuth;
-use boresight_wire::correction::measured_azimuth_rad;
+use boresight_wire::correction::{measured_azimuth_rad, measured_slant_range_m};
 use boresight_wire::Plot;
 
-/// θ_fused = θ_measured, σ_b = `bias_sigma_rad` (0 in the baseline presets: today's integrators
-/// do not model the alignment error, they hide it with the gate).
+/// θ_fused = θ_measured, ρ_fused = ρ_measured, t_fused = the stamp, σ_b = `bias_sigma_rad` (0 in
+/// the baseline presets: today's integrators do not model the alignment error, they hide it
+/// with the gate).
 ///
 /// A plot corrected at source (M7b) has its source correction taken out again
-/// (θ_measured = θ_plot − `applied_correction_rad`, [`measured_azimuth_rad`]), so the baseline
-/// replayed on the plots of an M7b run sees what the radars measured. The correction table is
-/// ignored.
+/// ([`measured_azimuth_rad`], [`measured_slant_range_m`]; its stamp is the radar's own), so the
+/// baseline replayed on the plots of an M7b run sees what the radars measured. The correction
+/// table is ignored.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UncorrectedCorrector {
     pub bias_sigma_rad: f64,
@@ -20,8 +21,9 @@ pub struct UncorrectedCorrector {
 impl Corrector for UncorrectedCorrector {
     fn correct(&self, plot: &Plot, _table: &CorrectionTable) -> CorrectedPlot {
         CorrectedPlot {
-            slant_range_m: plot.slant_range_m,
+            slant_range_m: measured_slant_range_m(plot),
             azimuth: Azimuth::from_radians(measured_azimuth_rad(plot)),
+            t_utc_ns: plot.measured_utc_ns,
             bias_sigma_rad: self.bias_sigma_rad,
             range_bias_sigma_m: 0.0,
             applied: AppliedCorrection::None,

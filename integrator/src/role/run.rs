@@ -96,7 +96,12 @@ pub struct IntegratorReport {
     /// Target slices discarded for a consumer that took nothing for 2 s (taken for dead).
     pub target_stalled_discards: u64,
     pub correction_tables_received: u64,
+    /// Correction entries rejected (NaN, unknown radar, out of bounds, ...), each skipped while
+    /// the table's good entries are used.
     pub corrections_rejected: u64,
+    /// Whole correction tables refused (another layout version, a wrong count).
+    #[serde(default)]
+    pub correction_tables_rejected: u64,
     pub cat062: Option<super::cat062_out::Cat062Stats>,
     /// Per plot batch, µs: from the newest plot's publication to the integrator taking it
     /// (the hop, plus any queueing), and from taking it to its target updates being sent
@@ -146,7 +151,10 @@ impl Shell {
             match self.corrections.receive() {
                 Ok(Some(sample)) => {
                     self.tables_received += 1;
-                    self.table.update_all(sample.payload());
+                    // A table of another layout version is refused whole and counted.
+                    let _ = self
+                        .table
+                        .update_table(sample.user_header(), sample.payload());
                 }
                 Ok(None) => break,
                 Err(e) => {
@@ -404,6 +412,7 @@ fn report(
             .load(std::sync::atomic::Ordering::Relaxed),
         correction_tables_received: shell.tables_received,
         corrections_rejected: shell.table.stats().rejected_total(),
+        correction_tables_rejected: shell.table.stats().rejected_tables,
         cat062: shell.cat062.as_ref().map(|o| o.stats),
         arrival_us: Percentiles::of(&shell.arrival_ns, NS_PER_US),
         processing_us: Percentiles::of(&shell.processing_ns, NS_PER_US),
