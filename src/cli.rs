@@ -146,7 +146,7 @@ struct CalibratorArgs {
     #[arg(long)]
     state: Option<PathBuf>,
     /// The estimator whose value is published (both are always reported).
-    #[arg(long, value_enum, default_value_t = EstimatorArg::Weighted)]
+    #[arg(long, value_enum, default_value_t = EstimatorArg::Joint)]
     estimator: EstimatorArg,
     /// Publish the corrections at least this often, in measurement time (s).
     #[arg(long, default_value_t = 10.0)]
@@ -231,7 +231,7 @@ struct DemoArgs {
     /// and DIR/report.json.
     #[arg(long)]
     report: Option<PathBuf>,
-    /// The estimator the calibrator publishes (its own default, weighted, when omitted).
+    /// The estimator the calibrator publishes (its own default, joint, when omitted).
     #[arg(long, value_enum)]
     estimator: Option<EstimatorArg>,
 }
@@ -259,7 +259,7 @@ struct BenchAccuracyArgs {
     min_crossing_angle_deg: f64,
     /// The estimator the calibrator publishes; `joint` adds the joint estimator's
     /// parameters and goals to the report.
-    #[arg(long, value_enum, default_value_t = EstimatorArg::Weighted)]
+    #[arg(long, value_enum, default_value_t = EstimatorArg::Joint)]
     estimator: EstimatorArg,
     /// Scenario file (TOML), repeatable; replaces the default list (the embedded default
     /// and the two-radar long baseline) when given. Named by the file's stem.

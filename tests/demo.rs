@@ -50,7 +50,7 @@ fn short_demo_delivers_every_plot_and_leaves_no_shared_memory() {
         Some(0),
         "deterministic delivery is ordered"
     );
-    // The joint estimator's keys are there, null with the default estimator.
+    // The joint estimator's keys are there, with values: it is the default estimator.
     for radar in r["radars"].as_array().unwrap() {
         assert!(
             radar["injected_range_bias_m"]
@@ -58,11 +58,9 @@ fn short_demo_delivers_every_plot_and_leaves_no_shared_memory() {
                 .is_some_and(f64::is_finite),
             "{radar}"
         );
+        assert_eq!(radar["estimator"], "joint", "{radar}");
         for key in JOINT_KEYS {
-            assert!(
-                radar.get(key).is_some_and(serde_json::Value::is_null),
-                "{key} in {radar}"
-            );
+            assert!(radar.get(key).is_some(), "{key} in {radar}");
         }
     }
     assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
@@ -429,7 +427,7 @@ fn default_demo_estimates_every_bias_within_three_crlb_sigmas() {
     assert_eq!(r["plots"]["published"], r["plots"]["received"]);
     for radar in r["radars"].as_array().unwrap() {
         assert_eq!(radar["state"], "converged", "{radar}");
-        assert_eq!(radar["estimator"], "weighted");
+        assert_eq!(radar["estimator"], "joint");
         let err = radar["error_in_crlb_sigmas"].as_f64().unwrap();
         assert!(err.abs() <= 3.0, "radar {}: {err} CRLB σ off", radar["id"]);
         // Both estimators are reported, with the bound beside them.

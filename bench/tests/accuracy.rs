@@ -384,8 +384,15 @@ fn a_joint_run_reports_every_estimated_parameter_and_its_goals() {
         assert!(g[key].is_boolean(), "{key}");
     }
     assert_eq!(g["nees_range"], serde_json::json!([0.7, 1.4]));
-    // The default estimator's report has neither.
-    let weighted = accuracy::run(&AccuracyArgs { seeds: 1, ..args }).unwrap();
+    // The weighted estimator's report has neither.
+    let weighted = accuracy::run_with_config(
+        &AccuracyArgs { seeds: 1, ..args },
+        &boresight_calibrator::CalibratorConfig {
+            estimator: boresight_calibrator::EstimatorKind::Weighted,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let json = serde_json::to_value(&weighted).unwrap();
     assert!(json["scenarios"][0].get("joint_goal").is_none());
     assert!(json["scenarios"][0]["radars"][0].get("joint").is_none());

@@ -11,11 +11,12 @@ pub enum EstimatorKind {
     /// The method's recursive average of M6 corrections ([`crate::estimator::RunningMeanEstimator`]).
     RunningMean,
     /// Inverse-covariance weighted, jointly per sample ([`crate::estimator::WeightedEstimator`]).
-    #[default]
     Weighted,
     /// Azimuth bias, range offset, range gain and time offset per radar, with the height
     /// eliminated per sample ([`crate::estimator::JointEstimator`]); computed only when
-    /// selected.
+    /// selected. The default: every real radar has range and time errors besides the azimuth,
+    /// and the azimuth-only estimators turn them into azimuth errors of 5–15 σ.
+    #[default]
     Joint,
 }
 

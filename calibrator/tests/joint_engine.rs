@@ -399,8 +399,11 @@ fn the_joint_state_round_trips_and_continues_identically() {
         assert_eq!(a.joint_crlb, b.joint_crlb);
     }
     // Resumed under another estimator, the joint one stops (and is absent from the state).
-    let weighted =
-        Calibrator::resume(world.sites(), ORIGIN, CalibratorConfig::default(), &json).unwrap();
+    let weighted_config = CalibratorConfig {
+        estimator: boresight_calibrator::EstimatorKind::Weighted,
+        ..CalibratorConfig::default()
+    };
+    let weighted = Calibrator::resume(world.sites(), ORIGIN, weighted_config, &json).unwrap();
     assert!(weighted
         .estimates()
         .iter()

@@ -359,6 +359,11 @@ pub fn random_traffic(
         .collect()
 }
 
+/// The product's configuration with the weighted estimator selected: these tests are of the
+/// azimuth-only estimators (the product's default is `joint`; tests/joint*.rs test that).
 pub fn config() -> CalibratorConfig {
-    CalibratorConfig::default()
+    CalibratorConfig {
+        estimator: boresight_calibrator::EstimatorKind::Weighted,
+        ..CalibratorConfig::default()
+    }
 }
