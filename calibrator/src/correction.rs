@@ -112,7 +112,9 @@ fn set_range_and_time(c: &mut Correction, j: &JointEstimate, azimuth_observable:
             (0.0, f64::INFINITY)
         };
         match kind {
-            JointParameterKind::RangeOffset => (c.range_bias_m, c.range_bias_sigma_m) = (value, sigma),
+            JointParameterKind::RangeOffset => {
+                (c.range_bias_m, c.range_bias_sigma_m) = (value, sigma)
+            }
             JointParameterKind::RangeGain => {
                 (c.range_gain_ppm, c.range_gain_sigma_ppm) = (value, sigma)
             }

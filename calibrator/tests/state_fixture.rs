@@ -36,7 +36,12 @@ fn fixture(name: &str) -> (Vec<RadarSite>, SystemOrigin, String, u64) {
         lon_deg: o[1].as_f64().unwrap(),
         alt_m: o[2].as_f64().unwrap(),
     };
-    (sites, origin, engine.to_string(), v["epoch"].as_u64().unwrap())
+    (
+        sites,
+        origin,
+        engine.to_string(),
+        v["epoch"].as_u64().unwrap(),
+    )
 }
 
 /// Weighted azimuth biases main's calibrator reported at the end of the fixture's run (its

@@ -324,9 +324,9 @@ impl Correction {
         ];
         if !(self.azimuth_correction_rad.is_finite()
             && self.running_mean_correction_rad.is_finite()
-            && parameters
-                .iter()
-                .all(|&(bit, v, s, _)| v.is_finite() && !s.is_nan() && (!self.is_valid(bit) || s.is_finite())))
+            && parameters.iter().all(|&(bit, v, s, _)| {
+                v.is_finite() && !s.is_nan() && (!self.is_valid(bit) || s.is_finite())
+            }))
         {
             return Err(CorrectionRejection::NonFinite);
         }
@@ -533,9 +533,9 @@ impl CorrectionTable {
                 self.stats.rejected_epoch_backwards += 1
             }
             // Not produced for one entry.
-            Err(CorrectionTableError::LayoutVersion { .. } | CorrectionTableError::Count { .. }) => {
-                self.stats.rejected_tables += 1
-            }
+            Err(
+                CorrectionTableError::LayoutVersion { .. } | CorrectionTableError::Count { .. },
+            ) => self.stats.rejected_tables += 1,
             Err(CorrectionTableError::Invalid(r)) => match r {
                 CorrectionRejection::UnknownRadar => self.stats.rejected_unknown_radar += 1,
                 CorrectionRejection::NonFinite => self.stats.rejected_non_finite += 1,
@@ -781,13 +781,28 @@ mod tests {
         assert_eq!(good.validate(&radars), Ok(()));
         type Defect = (fn(&mut Correction), CorrectionRejection);
         let cases: [Defect; 10] = [
-            (|c| c.range_bias_m = f64::NAN, CorrectionRejection::NonFinite),
-            (|c| c.time_bias_s = f64::INFINITY, CorrectionRejection::NonFinite),
-            (|c| c.range_gain_sigma_ppm = f64::NAN, CorrectionRejection::NonFinite),
+            (
+                |c| c.range_bias_m = f64::NAN,
+                CorrectionRejection::NonFinite,
+            ),
+            (
+                |c| c.time_bias_s = f64::INFINITY,
+                CorrectionRejection::NonFinite,
+            ),
+            (
+                |c| c.range_gain_sigma_ppm = f64::NAN,
+                CorrectionRejection::NonFinite,
+            ),
             (|c| c.range_gain_ppm = 1e6, CorrectionRejection::OutOfBounds),
-            (|c| c.range_bias_m = -1500.0, CorrectionRejection::OutOfBounds),
+            (
+                |c| c.range_bias_m = -1500.0,
+                CorrectionRejection::OutOfBounds,
+            ),
             (|c| c.time_bias_s = 7.0, CorrectionRejection::OutOfBounds),
-            (|c| c.range_bias_sigma_m = -1.0, CorrectionRejection::OutOfBounds),
+            (
+                |c| c.range_bias_sigma_m = -1.0,
+                CorrectionRejection::OutOfBounds,
+            ),
             (|c| c.valid |= 1 << 5, CorrectionRejection::BadFlags),
             (|c| c.estimated = 0, CorrectionRejection::BadFlags),
             // A value for a parameter that is not applied.
@@ -873,7 +888,10 @@ mod tests {
         assert!(t.update_table(&short, &table).is_err());
         assert!(t.get(1).is_none());
         assert_eq!(t.stats().rejected_tables, 3);
-        assert_eq!(t.update_table(&CorrectionHeader::new(1, 1, 1), &table), Ok(1));
+        assert_eq!(
+            t.update_table(&CorrectionHeader::new(1, 1, 1), &table),
+            Ok(1)
+        );
     }
 
     #[test]
@@ -907,7 +925,10 @@ mod tests {
         // Undone (the calibrator's raw measurement).
         assert!((measured_slant_range_m(&q) - 150_000.0).abs() < 1e-9);
         assert!((measured_azimuth_rad(&q) - 1.0).abs() < 1e-12);
-        assert_eq!(measured_slant_range_m(&p).to_bits(), p.slant_range_m.to_bits());
+        assert_eq!(
+            measured_slant_range_m(&p).to_bits(),
+            p.slant_range_m.to_bits()
+        );
         // Parameters not valid are not applied.
         let azimuth_only = Correction {
             range_bias_m: 0.0,

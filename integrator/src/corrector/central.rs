@@ -187,7 +187,10 @@ mod tests {
         let p = plot(0.5);
         let central = C.correct(&p, &t);
         let at_source = C.correct(&boresight_wire::correction::corrected_at_source(&p, &c), &t);
-        assert_eq!(central.slant_range_m.to_bits(), at_source.slant_range_m.to_bits());
+        assert_eq!(
+            central.slant_range_m.to_bits(),
+            at_source.slant_range_m.to_bits()
+        );
         assert_eq!(
             central.azimuth.radians().to_bits(),
             at_source.azimuth.radians().to_bits()
