@@ -1,13 +1,16 @@
 //! Method rule M7, both ways: (a) the integrator corrects every plot centrally, (b) each
 //! radar's publisher corrects its own plots before sending them. For the same scenario,
-//! seed and correction table, both give the same fused output, bit for bit.
+//! seed and correction table, both give the same fused output, bit for bit: azimuth, range
+//! offset, range gain and time-stamp offset corrected. The table also holds defective entries
+//! (NaN, a gain of 10⁶ ppm, an unknown radar), which both consumers count and skip.
 //!
 //! The test process itself publishes a fixed, converged correction table (as a calibrator
 //! would, with history), so the comparison does not depend on when corrections arrive.
 
 mod common;
 use boresight_wire::{
-    Correction, CorrectionHeader, CorrectionState, Services, Target, TargetHeader,
+    Correction, CorrectionHeader, CorrectionParameters, CorrectionState, Services, Target,
+    TargetHeader,
 };
 use common::*;
 use std::process::{Child, Command, Stdio};
@@ -27,24 +30,56 @@ fn spawn(args: &[&str]) -> Child {
 /// targets and the integrator's report.
 fn fused(prefix: &str, scenario: &str, at_source: bool) -> (Vec<Target>, serde_json::Value) {
     let services = Services::open(prefix, "m7_test").expect("services");
-    let table: Vec<Correction> = [(1u16, -0.30f64), (2, 0.22), (3, -0.12)]
-        .iter()
-        .map(|&(id, deg)| Correction {
-            epoch: 1,
-            radar_id: id,
-            azimuth_correction_rad: deg.to_radians(),
-            azimuth_sigma_rad: 0.001f64.to_radians(),
-            crlb_sigma_rad: 0.001f64.to_radians(),
-            samples_used: 1000,
-            state: CorrectionState::Converged as u8,
-            ..Default::default()
-        })
-        .collect();
+    // Azimuth, range offset, range gain and time offset of every radar, all valid.
+    let good: Vec<Correction> = [
+        (1u16, -0.30f64, 60.0, 40.0, 0.25),
+        (2, 0.22, -45.0, -25.0, 0.0),
+        (3, -0.12, 30.0, 15.0, -0.15),
+    ]
+    .iter()
+    .map(|&(id, deg, bias_m, gain_ppm, time_s)| Correction {
+        epoch: 1,
+        radar_id: id,
+        azimuth_correction_rad: deg.to_radians(),
+        azimuth_sigma_rad: 0.001f64.to_radians(),
+        crlb_sigma_rad: 0.001f64.to_radians(),
+        range_bias_m: bias_m,
+        range_bias_sigma_m: 2.0,
+        range_gain_ppm: gain_ppm,
+        range_gain_sigma_ppm: 3.0,
+        time_bias_s: time_s,
+        time_bias_sigma_s: 0.004,
+        valid: CorrectionParameters::ALL,
+        estimated: CorrectionParameters::ALL,
+        samples_used: 1000,
+        state: CorrectionState::Converged as u8,
+        ..Default::default()
+    })
+    .collect();
+    // Defective entries in the same table, each before its radar's good one: counted and
+    // skipped by every consumer, the good ones used.
+    let table = vec![
+        good[0],
+        Correction {
+            range_bias_m: f64::NAN,
+            ..good[1]
+        },
+        good[1],
+        Correction {
+            range_gain_ppm: 1e6,
+            ..good[2]
+        },
+        good[2],
+        Correction {
+            radar_id: 9,
+            ..good[0]
+        },
+    ];
     let corrections = services
         .correction_publisher()
         .expect("correction publisher");
     let mut sample = corrections.loan_slice_uninit(table.len()).expect("loan");
-    *sample.user_header_mut() = CorrectionHeader::new(1, 1, 3);
+    *sample.user_header_mut() = CorrectionHeader::new(1, 1, table.len() as u32);
     sample.write_from_fn(|i| table[i]).send().expect("send");
     let mut targets_sub = services.target_receiver().expect("target subscriber");
 
@@ -108,6 +143,7 @@ fn fused(prefix: &str, scenario: &str, at_source: bool) -> (Vec<Target>, serde_j
         let o = p.wait_with_output().unwrap();
         let r = json(&o.stdout);
         if at_source {
+            assert_eq!(r["corrections_rejected"], 3, "NaN, 1e6 ppm, radar 9: {r}");
             assert!(r["plots_corrected"].as_u64().unwrap() > 0, "{r}");
             assert_eq!(
                 r["plots_corrected"], r["plots_published"],
@@ -146,6 +182,9 @@ fn central_and_source_correction_give_the_same_fused_output() {
         "M7b plots are never corrected twice: {rb}"
     );
     assert_eq!(rb["plots_corrected_central"].as_u64(), Some(0));
+    for r in [&ra, &rb] {
+        assert_eq!(r["corrections_rejected"], 3, "NaN, 1e6 ppm, radar 9: {r}");
+    }
     assert_eq!(a.len(), b.len());
     assert!(a.len() > 1_000);
     // Everything but the wall-clock publish time of the newest plot (latency bookkeeping).
