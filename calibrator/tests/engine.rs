@@ -519,8 +519,8 @@ fn configuration_errors_are_named() {
         serde_json::from_str::<CalibratorConfig>(&json).unwrap(),
         config()
     );
-    assert_eq!(
-        serde_json::from_str::<CalibratorConfig>("{}").unwrap(),
-        config()
-    );
+    // An empty configuration is the product's default, with the joint estimator.
+    let empty = serde_json::from_str::<CalibratorConfig>("{}").unwrap();
+    assert_eq!(empty, CalibratorConfig::default());
+    assert_eq!(empty.estimator, boresight_calibrator::EstimatorKind::Joint);
 }

@@ -119,6 +119,11 @@ fn a_state_of_an_unknown_format_fails_with_a_clear_message() {
     let future = json.replacen("\"format\":1", "\"format\":99", 1);
     assert_ne!(future, json);
     let err = Calibrator::resume(sites, origin, CalibratorConfig::default(), &future).unwrap_err();
-    assert!(matches!(err, StateError::Format { found: 99, .. }), "{err}");
-    assert!(err.to_string().contains("state format 99"), "{err}");
+    // Raised inside deserialisation, so it arrives as a parse error with the format's message.
+    assert!(matches!(err, StateError::Parse(_)), "{err}");
+    assert!(
+        err.to_string()
+            .contains("state format 99 is not the supported 1"),
+        "{err}"
+    );
 }
