@@ -58,7 +58,7 @@ fn fused(prefix: &str, scenario: &str, at_source: bool) -> (Vec<Target>, serde_j
     .collect();
     // Defective entries in the same table, each before its radar's good one: counted and
     // skipped by every consumer, the good ones used.
-    let table = vec![
+    let table = [
         good[0],
         Correction {
             range_bias_m: f64::NAN,
