@@ -179,16 +179,21 @@ impl TrackPlot {
 }
 
 /// The distance from `pos` to the nearest of the positions the aircraft's radars' last
-/// plots (linearly extrapolated, within their maximum gap) predict at `t_ns`; ∞ if none.
+/// plots (linearly extrapolated, within their maximum gap) predict at `t_ns`, radar `skip`
+/// left out; ∞ if none.
 fn gate_distance_m(
     sites: &[SiteGeometry],
     cfg: &SyncConfig,
     track: &AircraftTrack,
     pos: &Ecef,
     t: i64,
+    skip: Option<usize>,
 ) -> f64 {
     let mut best = f64::INFINITY;
     for (q, plots) in track.per_radar.iter().enumerate() {
+        if skip == Some(q) {
+            continue;
+        }
         let (Some(last), Some(site)) = (plots.back(), sites.get(q)) else {
             continue;
         };
@@ -610,7 +615,7 @@ impl Synchronizer {
             // that aircraft is (within the association gate of its prediction).
             let near = |key: AircraftKey| {
                 self.aircraft.get(&key).is_some_and(|track| {
-                    gate_distance_m(sites, cfg, track, &tp.ecef(&sites[radar]), tp.t_ns)
+                    gate_distance_m(sites, cfg, track, &tp.ecef(&sites[radar]), tp.t_ns, None)
                         <= cfg.association_gate_m
                 })
             };
@@ -658,7 +663,7 @@ impl Synchronizer {
             {
                 continue;
             }
-            if gate_distance_m(sites, cfg, track, &pos, t) <= cfg.association_gate_m {
+            if gate_distance_m(sites, cfg, track, &pos, t, None) <= cfg.association_gate_m {
                 inside.push(key);
             }
         }
@@ -709,23 +714,39 @@ impl Synchronizer {
         if track.off_track.len() != n {
             track.off_track = vec![0; n];
         }
-        match off_track(&sites[radar], cfg, &track.per_radar[radar], &tp) {
-            Some(TrackCheck::SameScan) => {
+        let mut check = off_track(&sites[radar], cfg, &track.per_radar[radar], &tp);
+        if check == TrackCheck::Untested {
+            // The radar's own plots cannot say (a new track, a gap): the other radars' can.
+            // Their plots carry their alignment errors, hence the association gate.
+            let d = gate_distance_m(
+                sites,
+                cfg,
+                track,
+                &tp.ecef(&sites[radar]),
+                tp.t_ns,
+                Some(radar),
+            );
+            if d.is_finite() && d > cfg.association_gate_m {
+                check = TrackCheck::OffTrack;
+            }
+        }
+        match check {
+            TrackCheck::SameScan => {
                 stats.plots_same_scan += 1;
                 return;
             }
-            Some(TrackCheck::OffTrack) if track.off_track[radar] == 0 => {
+            TrackCheck::OffTrack if track.off_track[radar] == 0 => {
                 stats.plots_off_track += 1;
                 track.off_track[radar] = 1;
                 return;
             }
             // The second in a row: the aircraft is there; its history restarts.
-            Some(TrackCheck::OffTrack) => {
+            TrackCheck::OffTrack => {
                 stats.plots_off_track += 1;
                 track.per_radar[radar].clear();
                 track.off_track[radar] = 0;
             }
-            None => track.off_track[radar] = 0,
+            TrackCheck::OnTrack | TrackCheck::Untested => track.off_track[radar] = 0,
         }
         // The radar's plots before this one (chained within the gap): the velocity's, should
         // this plot be a reference.
@@ -1022,40 +1043,54 @@ fn backward_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<([f64; 
 enum TrackCheck {
     SameScan,
     OffTrack,
+    OnTrack,
+    /// The radar's own history cannot predict the plot (fewer than two plots, or too old).
+    Untested,
 }
 
-/// Checks `tp` against the radar's last plots of the aircraft; `None`: on the track (or no
-/// track to check against).
+/// Checks `tp` against the radar's last plots of the aircraft.
 fn off_track(
     site: &SiteGeometry,
     cfg: &SyncConfig,
     history: &VecDeque<TrackPlot>,
     tp: &TrackPlot,
-) -> Option<TrackCheck> {
-    let last = history.back()?;
+) -> TrackCheck {
+    let Some(last) = history.back() else {
+        return TrackCheck::Untested;
+    };
     let half_scan = (0.5 * site.scan_period_s * 1e9) as i64;
     if tp.t_ns - last.t_ns < half_scan {
-        return Some(TrackCheck::SameScan);
+        return TrackCheck::SameScan;
     }
     let gap = max_gap_ns(site, cfg);
     let n = history.len();
     if n < 2 {
-        return None;
+        return TrackCheck::Untested;
     }
     let (a, b) = (history[n - 2], history[n - 1]);
-    if !(b.t_ns > a.t_ns && b.t_ns - a.t_ns <= gap && tp.t_ns - b.t_ns <= gap) {
-        return None;
+    // Across a missed detection too (as the velocity's plots): a plot after a gap is where
+    // a reflection most often gets in unchecked, and one in the history bends the
+    // velocities and interpolations around it.
+    let scan_ns = site.scan_period_s * 1e9;
+    let reach = gap + scan_ns.round() as i64;
+    if !(b.t_ns > a.t_ns && b.t_ns - a.t_ns <= reach && tp.t_ns - b.t_ns <= reach) {
+        return TrackCheck::Untested;
     }
     let f = (tp.t_ns - b.t_ns) as f64 / (b.t_ns - a.t_ns) as f64;
+    // A manoeuvre's displacement from the straight line grows with the square of the time.
+    let manoeuvre_m = cfg.manoeuvre_m * ((tp.t_ns - b.t_ns) as f64 / scan_ns).max(1.0).powi(2);
     let de = b.enu_m[0] + f * (b.enu_m[0] - a.enu_m[0]) - tp.enu_m[0];
     let dn = b.enu_m[1] + f * (b.enu_m[1] - a.enu_m[1]) - tp.enu_m[1];
     let ground_m = tp.enu_m[0].hypot(tp.enu_m[1]);
     let sigma = site.sigma_range_m.max(ground_m * site.sigma_azimuth_rad);
     // Prediction from two plots at f ≈ 1: (1+f)²σ² + f²σ², plus the plot's own σ².
-    let var =
-        ((1.0 + f) * (1.0 + f) + f * f + 1.0) * sigma * sigma + cfg.manoeuvre_m * cfg.manoeuvre_m;
+    let var = ((1.0 + f) * (1.0 + f) + f * f + 1.0) * sigma * sigma + manoeuvre_m * manoeuvre_m;
     let limit = cfg.track_gate_sigmas * var.sqrt();
-    (de.hypot(dn) > limit).then_some(TrackCheck::OffTrack)
+    if de.hypot(dn) > limit {
+        TrackCheck::OffTrack
+    } else {
+        TrackCheck::OnTrack
+    }
 }
 
 /// Serialises a map whose keys are not strings (JSON object keys must be) as a
