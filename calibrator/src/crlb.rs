@@ -382,19 +382,17 @@ impl JointCrlbAccumulator {
                 eta_a: 0.0,
             };
             self.scratch_eta.resize(p, 0.0);
-            let key = target.aircraft.unwrap_or(u64::MAX - self.samples);
-            self.effects.fold(
+            // The estimator's own fold (one home for the delays' elimination).
+            self.effects.fold_sample(
                 &mut self.information,
                 &mut self.scratch_eta,
                 p,
-                key,
+                target.aircraft,
+                u64::MAX - self.samples,
                 target.t_ns,
                 &effect,
-                self.transponder_delay_sigma_m.powi(-2),
+                self.transponder_delay_sigma_m,
             );
-            if target.aircraft.is_none() {
-                self.effects.forget(key);
-            }
             if self.samples.is_multiple_of(crate::estimator::HOLD_REFRESH) {
                 self.effects.purge(target.t_ns);
             }

@@ -134,6 +134,28 @@ impl AircraftEffects {
         add_term(lambda, eta, p, &a.columns, &a.l_ab, a.eta_a, -1.0 / denom);
     }
 
+    /// One sample's delay statistics folded in (the estimator's and the bound's one path):
+    /// the sample of `aircraft`, or without one (`None`) its own aircraft, keyed
+    /// `anonymous_key` (a key no aircraft has) and forgotten at once; σ_d = `sigma_m`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fold_sample(
+        &mut self,
+        lambda: &mut [f64],
+        eta: &mut [f64],
+        p: usize,
+        aircraft: Option<u64>,
+        anonymous_key: u64,
+        t_ns: i64,
+        sample: &SampleEffect<'_>,
+        sigma_m: f64,
+    ) {
+        let key = aircraft.unwrap_or(anonymous_key);
+        self.fold(lambda, eta, p, key, t_ns, sample, sigma_m.powi(-2));
+        if aircraft.is_none() {
+            self.forget(key);
+        }
+    }
+
     /// Forgets one aircraft now, its term kept (a sample known to be its aircraft's only one).
     pub fn forget(&mut self, key: u64) {
         if self.aircraft.remove(&key).is_some() {

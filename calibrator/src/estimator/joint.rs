@@ -1162,21 +1162,16 @@ impl BiasEstimator for JointEstimator {
                 l_aa: info.delay_l_aa,
                 eta_a: info.delay_eta,
             };
-            // Without an aircraft the sample is its own aircraft (a key no aircraft has).
-            let key = sample.aircraft.unwrap_or(u64::MAX - self.samples_total);
-            let prior_inv = self.transponder_delay_sigma_m.powi(-2);
-            self.effects.fold(
+            self.effects.fold_sample(
                 &mut self.lambda,
                 &mut self.eta,
                 p,
-                key,
+                sample.aircraft,
+                u64::MAX - self.samples_total,
                 sample.t_ns,
                 &effect,
-                prior_inv,
+                self.transponder_delay_sigma_m,
             );
-            if sample.aircraft.is_none() {
-                self.effects.forget(key);
-            }
         }
         for o in &sample.observations {
             self.samples[o.radar_index] += 1;
