@@ -639,11 +639,18 @@ impl Calibrator {
             .joint
             .as_ref()
             .map(|j| self.joint_sample(s, &rp, j.atmosphere_held()));
+        // The elimination (W′) once, for the gate and the update.
+        let prepared = self
+            .joint
+            .as_ref()
+            .zip(joint_sample.as_ref())
+            .map(|(j, (js, _))| j.prepare(js));
         // The gate tests the selected model: the joint one's residual when it runs.
-        if let (true, Some(joint), Some((js, _))) = (
+        if let (true, Some(joint), Some((js, _)), Some(prep)) = (
             cfg.residual_gate.enabled,
             self.joint.as_ref(),
             joint_sample.as_ref(),
+            prepared.as_ref(),
         ) {
             let warm = js.observations.iter().all(|o| {
                 joint.samples(o.radar_index) >= cfg.residual_gate.warmup_samples
@@ -652,7 +659,7 @@ impl Calibrator {
                         .is_some()
             });
             if warm {
-                if let Some((d2, dof)) = joint.normalized_residual(js) {
+                if let Some((d2, dof)) = joint.prepared_residual(prep) {
                     if d2 > self.chi2.quantile(dof, cfg.residual_gate.probability) {
                         return Err(SampleRejection::ResidualGate);
                     }
@@ -692,10 +699,13 @@ impl Calibrator {
             })
             .collect();
         self.crlb.update(&q_xy, &crlb_radars);
-        if let (Some(joint), Some(bound), Some((sample, height_m))) =
-            (self.joint.as_mut(), self.joint_crlb.as_mut(), joint_sample)
-        {
-            joint.update(&sample, decay);
+        if let (Some(joint), Some(bound), Some((sample, height_m)), Some(prep)) = (
+            self.joint.as_mut(),
+            self.joint_crlb.as_mut(),
+            joint_sample,
+            prepared,
+        ) {
+            joint.update_prepared(prep, decay);
             let velocity_mps = s.velocity_ecef_mps.map(|v| {
                 let moved = Ecef {
                     x_m: q.x_m + v[0],

@@ -414,6 +414,14 @@ struct SampleInformation {
     delay_eta: f64,
 }
 
+/// A sample's elimination, computed once ([`JointEstimator::prepare`]).
+pub struct PreparedSample {
+    info: Result<SampleInformation, Skip>,
+    aircraft: Option<u64>,
+    t_ns: i64,
+    radars: Vec<usize>,
+}
+
 fn finite(values: &[f64]) -> bool {
     values.iter().all(|v| v.is_finite())
 }
@@ -1095,33 +1103,32 @@ impl JointEstimator {
     /// (the residual gate's statistic, as the weighted estimator's). `None` if the sample
     /// carries no information.
     pub fn normalized_residual(&self, sample: &EstimatorSample) -> Option<(f64, usize)> {
-        let info = sample_information(sample, self.layout, self.n).ok()?;
+        self.prepared_residual(&self.prepare(sample))
+    }
+
+    /// The sample's elimination (W′, H_β, y and its information), done once for the residual
+    /// gate ([`Self::prepared_residual`]) and the update ([`Self::update_prepared`]).
+    pub fn prepare(&self, sample: &EstimatorSample) -> PreparedSample {
+        PreparedSample {
+            info: sample_information(sample, self.layout, self.n),
+            aircraft: sample.aircraft,
+            t_ns: sample.t_ns,
+            radars: sample.observations.iter().map(|o| o.radar_index).collect(),
+        }
+    }
+
+    /// [`Self::normalized_residual`] of a prepared sample.
+    pub fn prepared_residual(&self, prepared: &PreparedSample) -> Option<(f64, usize)> {
+        let info = prepared.info.as_ref().ok()?;
         let beta = DVector::from_fn(info.columns.len(), |c, _| self.reference[info.columns[c]]);
         let r = &info.y - &info.hb * beta;
         let d2 = r.dot(&(&info.w_prime * &r));
         d2.is_finite().then_some((d2.max(0.0), info.dof))
     }
 
-    /// Re-solves and keeps every observable parameter's value (the held values, the gate's
-    /// reference).
-    fn refresh(&mut self) {
-        let sol = self.solution();
-        for (k, v) in sol.variance.iter().enumerate() {
-            if v.is_some() {
-                self.held[k] = Some(sol.estimate[k]);
-            }
-        }
-        self.reference.clone_from(&sol.fit);
-    }
-}
-
-impl BiasEstimator for JointEstimator {
-    fn name(&self) -> &'static str {
-        "joint"
-    }
-
-    fn update(&mut self, sample: &EstimatorSample, decay: f64) {
-        let info = match sample_information(sample, self.layout, self.n) {
+    /// [`BiasEstimator::update`] with a prepared sample (its elimination not repeated).
+    pub fn update_prepared(&mut self, prepared: PreparedSample, decay: f64) {
+        let info = match prepared.info {
             Ok(info) => info,
             Err(skip) => {
                 match skip {
@@ -1166,22 +1173,45 @@ impl BiasEstimator for JointEstimator {
                 &mut self.lambda,
                 &mut self.eta,
                 p,
-                sample.aircraft,
+                prepared.aircraft,
                 u64::MAX - self.samples_total,
-                sample.t_ns,
+                prepared.t_ns,
                 &effect,
                 self.transponder_delay_sigma_m,
             );
         }
-        for o in &sample.observations {
-            self.samples[o.radar_index] += 1;
+        for &r in &prepared.radars {
+            self.samples[r] += 1;
         }
         self.samples_total += 1;
         let k = self.samples_total;
         if k.is_power_of_two() || k.is_multiple_of(HOLD_REFRESH) {
             self.refresh();
-            self.effects.purge(sample.t_ns);
+            self.effects.purge(prepared.t_ns);
         }
+    }
+
+    /// Re-solves and keeps every observable parameter's value (the held values, the gate's
+    /// reference).
+    fn refresh(&mut self) {
+        let sol = self.solution();
+        for (k, v) in sol.variance.iter().enumerate() {
+            if v.is_some() {
+                self.held[k] = Some(sol.estimate[k]);
+            }
+        }
+        self.reference.clone_from(&sol.fit);
+    }
+}
+
+impl BiasEstimator for JointEstimator {
+    fn name(&self) -> &'static str {
+        "joint"
+    }
+
+    fn update(&mut self, sample: &EstimatorSample, decay: f64) {
+        let prepared = self.prepare(sample);
+        self.update_prepared(prepared, decay);
     }
 
     fn estimate(&self, radar_index: usize) -> BiasEstimate {

@@ -42,8 +42,9 @@ mod weighted;
 pub use joint::{
     chi2_quantile_wilson_hilferty, height_gradients, parameter_count, solve_joint_information,
     AtmosphereEstimate, AtmosphereParameter, Consistency, JointEstimate, JointEstimator,
-    JointLayout, JointParameter, JointParameterKind, JointSkips, JointState, ATMOSPHERE_PARAMETERS,
-    HOLD_REFRESH, PARAMETERS_PER_RADAR, UNOBSERVABLE_ATMOSPHERE_SIGMA, UNOBSERVABLE_SIGMA,
+    JointLayout, JointParameter, JointParameterKind, JointSkips, JointState, PreparedSample,
+    ATMOSPHERE_PARAMETERS, HOLD_REFRESH, PARAMETERS_PER_RADAR, UNOBSERVABLE_ATMOSPHERE_SIGMA,
+    UNOBSERVABLE_SIGMA,
 };
 pub use running_mean::RunningMeanEstimator;
 pub use weighted::WeightedEstimator;
