@@ -22,6 +22,22 @@
 //! scan_period_s = 4.0         # optional, default 4.0
 //! max_range_m = 250000.0      # optional, default 250 km
 //! reorder_window_s = 0.25     # optional, default 0.25 (see below)
+//!
+//! [output]                    # optional: where the fused targets go as ASTERIX CAT062
+//! cat062 = "udp://239.255.0.62:8600?iface=127.0.0.1"   # or "file:PATH"
+//! sac = 0                     # I062/010 of the fusion system (default 0/100)
+//! sic = 100
+//!
+//! [recording]                 # optional
+//! date = "2026-06-01"         # UTC date of raw `file:` recordings (they carry only the
+//!                             # time of day); without it, today
+//!
+//! [integrator]                # optional
+//! mode = "deterministic"      # "live" | "deterministic"; default: deterministic when
+//!                             # every source is a recording, else live
+//! fusion = "corrected-tight-gate"   # or "uncorrected-tight-gate", "uncorrected-wide-gate"
+//! gate_probability = 0.99     # tight gate, chi-square probability in (0, 1)
+//! wide_gate_m = 2000.0        # the wide baseline's window, metres
 //! ```
 //!
 //! `source` is checked here for its scheme (`file:`, `pcap:`, `udp://`) and a non-empty
@@ -78,6 +94,44 @@ pub struct Deployment {
     /// Tangent point of the system plane (given, or the mean of the sites).
     pub origin: SystemOrigin,
     pub radars: Vec<DeployedRadar>,
+    /// `[output]`: the fused targets as CAT062, when given.
+    pub output: Option<Cat062Output>,
+    /// `[recording] date`: midnight (UTC ns) of the day raw recordings were made.
+    pub recording_date_utc_ns: Option<i64>,
+    /// `[integrator]`.
+    pub integrator: IntegratorSettings,
+}
+
+/// `[output]`: where `boresight run` sends the fused targets as ASTERIX CAT062.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Cat062Output {
+    /// `udp://GROUP:PORT[?iface=ADDR]` or `file:PATH`.
+    pub destination: String,
+    /// I062/010 of the fusion system.
+    pub sac: u8,
+    pub sic: u8,
+}
+
+/// Default SAC/SIC of the CAT062 output.
+pub const DEFAULT_CAT062_SAC: u8 = 0;
+pub const DEFAULT_CAT062_SIC: u8 = 100;
+
+/// The integrator's fusion configurations, under their deployment-file (and command-line) names.
+pub const FUSION_NAMES: [&str; 3] = [
+    "corrected-tight-gate",
+    "uncorrected-tight-gate",
+    "uncorrected-wide-gate",
+];
+
+/// `[integrator]`: each `None` leaves the integrator's own default.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct IntegratorSettings {
+    /// `"live"` or `"deterministic"`; `None`: deterministic for recordings, else live.
+    pub mode: Option<String>,
+    /// One of [`FUSION_NAMES`].
+    pub fusion: Option<String>,
+    pub gate_probability: Option<f64>,
+    pub wide_gate_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -86,6 +140,42 @@ struct RawDeployment {
     #[serde(default)]
     origin: Option<RawOrigin>,
     radar: Vec<RawRadar>,
+    #[serde(default)]
+    output: Option<RawOutput>,
+    #[serde(default)]
+    recording: Option<RawRecording>,
+    #[serde(default)]
+    integrator: Option<RawIntegrator>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOutput {
+    cat062: String,
+    #[serde(default)]
+    sac: Option<i64>,
+    #[serde(default)]
+    sic: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRecording {
+    #[serde(default)]
+    date: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawIntegrator {
+    #[serde(default)]
+    mode: Option<String>,
+    #[serde(default)]
+    fusion: Option<String>,
+    #[serde(default)]
+    gate_probability: Option<f64>,
+    #[serde(default)]
+    wide_gate_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -119,8 +209,8 @@ struct RawRadar {
 }
 
 impl Deployment {
-    /// Reads and validates a deployment file; relative `file:`/`pcap:` paths are resolved
-    /// against the file's folder.
+    /// Reads and validates a deployment file; relative `file:`/`pcap:` paths (sources and
+    /// the CAT062 output) are resolved against the file's folder.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
             path: path.display().to_string(),
@@ -135,6 +225,13 @@ impl Deployment {
                     if p.is_relative() {
                         r.source = format!("{scheme}{}", dir.join(p).display());
                     }
+                }
+            }
+        }
+        if let Some(o) = &mut d.output {
+            if let Some(rest) = o.destination.strip_prefix("file:") {
+                if Path::new(rest).is_relative() {
+                    o.destination = format!("file:{}", dir.join(rest).display());
                 }
             }
         }
@@ -179,6 +276,42 @@ impl Deployment {
     pub fn radar_ids(&self) -> Vec<RadarId> {
         self.radars.iter().map(|r| r.site.id).collect()
     }
+
+    /// The reference time a raw recording's times of day are placed near (noon of
+    /// `[recording] date`, so that 00:00..24:00 all fall on that date), if given.
+    pub fn recording_reference_utc_ns(&self) -> Option<i64> {
+        self.recording_date_utc_ns
+            .map(|midnight| midnight + 12 * 3_600 * 1_000_000_000)
+    }
+}
+
+/// `YYYY-MM-DD` → midnight UTC, ns since the Unix epoch.
+fn parse_date_utc_ns(text: &str) -> Result<i64, String> {
+    let bad = || format!("must be a date YYYY-MM-DD, got {text:?}");
+    let parts: Vec<&str> = text.trim().split('-').collect();
+    let [y, m, d] = parts.as_slice() else {
+        return Err(bad());
+    };
+    if y.len() != 4 || m.len() != 2 || d.len() != 2 {
+        return Err(bad());
+    }
+    let num = |s: &str| s.parse::<i64>().map_err(|_| bad());
+    let (y, m, d) = (num(y)?, num(m)?, num(d)?);
+    if !(1970..=2200).contains(&y) {
+        return Err(format!("year {y} outside 1970..2200"));
+    }
+    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let days_in_month = match m {
+        1 | 3 | 5 | 7 | 8 | 10 | 12 => 31,
+        4 | 6 | 9 | 11 => 30,
+        2 if leap => 29,
+        2 => 28,
+        _ => return Err(format!("month {m} of {text:?} is not 01..12")),
+    };
+    if !(1..=days_in_month).contains(&d) {
+        return Err(format!("day {d} of {text:?} is not in its month"));
+    }
+    Ok(crate::days_from_civil(y, m, d) * 86_400 * 1_000_000_000)
 }
 
 /// Mean of the sites: latitude and height arithmetically, longitude as the direction of
@@ -289,7 +422,113 @@ impl Validator<'_> {
                 ));
             }
         }
-        Ok(Deployment { origin, radars })
+        let output = match raw.output {
+            None => None,
+            Some(o) => Some(self.output(o)?),
+        };
+        let recording_date_utc_ns = match raw.recording.and_then(|r| r.date) {
+            None => None,
+            Some(d) => Some(parse_date_utc_ns(&d).map_err(|e| self.err("recording.date", e))?),
+        };
+        let integrator = match raw.integrator {
+            None => IntegratorSettings::default(),
+            Some(i) => self.integrator(i)?,
+        };
+        Ok(Deployment {
+            origin,
+            radars,
+            output,
+            recording_date_utc_ns,
+            integrator,
+        })
+    }
+
+    fn output(&self, o: RawOutput) -> Result<Cat062Output, ScenarioError> {
+        let destination = o.cat062.trim().to_string();
+        let rest = destination
+            .strip_prefix("udp://")
+            .or_else(|| destination.strip_prefix("file:"));
+        match rest {
+            None => {
+                return Err(self.err(
+                    "output.cat062",
+                    format!(
+                        "must be udp://GROUP:PORT[?iface=ADDR] or file:PATH, got {destination:?}"
+                    ),
+                ))
+            }
+            Some("") => return Err(self.err("output.cat062", "nothing after the scheme")),
+            Some(_) => {}
+        }
+        if let Some(rest) = destination.strip_prefix("udp://") {
+            let (addr, query) = rest.split_once('?').unwrap_or((rest, ""));
+            let ok_addr = addr
+                .parse::<std::net::SocketAddrV4>()
+                .is_ok_and(|a| a.port() != 0);
+            let ok_query = query.is_empty()
+                || query
+                    .strip_prefix("iface=")
+                    .is_some_and(|a| a.parse::<std::net::Ipv4Addr>().is_ok());
+            if !(ok_addr && ok_query) {
+                return Err(self.err(
+                    "output.cat062",
+                    format!(
+                        "must be udp://IPV4:PORT[?iface=IPV4] with a port > 0, got {destination:?}"
+                    ),
+                ));
+            }
+        }
+        let byte = |key: &str, v: Option<i64>, default: u8| match v {
+            None => Ok(default),
+            Some(v) => u8::try_from(v).map_err(|_| {
+                self.err(
+                    format!("output.{key}"),
+                    format!("must be within [0, 255], got {v}"),
+                )
+            }),
+        };
+        Ok(Cat062Output {
+            destination,
+            sac: byte("sac", o.sac, DEFAULT_CAT062_SAC)?,
+            sic: byte("sic", o.sic, DEFAULT_CAT062_SIC)?,
+        })
+    }
+
+    fn integrator(&self, i: RawIntegrator) -> Result<IntegratorSettings, ScenarioError> {
+        if let Some(m) = &i.mode {
+            if !["live", "deterministic"].contains(&m.as_str()) {
+                return Err(self.err(
+                    "integrator.mode",
+                    format!("must be \"live\" or \"deterministic\", got {m:?}"),
+                ));
+            }
+        }
+        if let Some(f) = &i.fusion {
+            if !FUSION_NAMES.contains(&f.as_str()) {
+                return Err(self.err(
+                    "integrator.fusion",
+                    format!("must be one of {}, got {f:?}", FUSION_NAMES.join(", ")),
+                ));
+            }
+        }
+        if let Some(p) = i.gate_probability {
+            self.finite("integrator.gate_probability", p)?;
+            if !(p > 0.0 && p < 1.0) {
+                return Err(self.err(
+                    "integrator.gate_probability",
+                    format!("must be within (0, 1), got {p}"),
+                ));
+            }
+        }
+        if let Some(w) = i.wide_gate_m {
+            self.within("integrator.wide_gate_m", w, 1.0, 100_000.0)?;
+        }
+        Ok(IntegratorSettings {
+            mode: i.mode,
+            fusion: i.fusion,
+            gate_probability: i.gate_probability,
+            wide_gate_m: i.wide_gate_m,
+        })
     }
 
     fn deployed_radar(&self, i: usize, r: RawRadar) -> Result<DeployedRadar, ScenarioError> {

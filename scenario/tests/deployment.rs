@@ -234,3 +234,96 @@ fn files_resolve_relative_paths_against_their_folder() {
         "{e}"
     );
 }
+
+const SITE_KEYS: &str = r#"
+[output]
+cat062 = "udp://239.255.0.62:8600?iface=127.0.0.1"
+sac = 7
+sic = 200
+
+[recording]
+date = "2024-02-29"
+
+[integrator]
+mode = "live"
+fusion = "uncorrected-wide-gate"
+gate_probability = 0.995
+wide_gate_m = 1500.0
+"#;
+
+#[test]
+fn output_recording_and_integrator_keys_are_read() {
+    let d = parse(&format!("{GOOD}{SITE_KEYS}")).expect("good deployment");
+    let o = d.output.as_ref().expect("[output]");
+    assert_eq!(o.destination, "udp://239.255.0.62:8600?iface=127.0.0.1");
+    assert_eq!((o.sac, o.sic), (7, 200));
+    // 2024-02-29 00:00 UTC is 19782 days after the epoch.
+    assert_eq!(
+        d.recording_date_utc_ns,
+        Some(19_782 * 86_400 * 1_000_000_000)
+    );
+    assert_eq!(
+        d.recording_reference_utc_ns(),
+        Some((19_782 * 86_400 + 43_200) * 1_000_000_000)
+    );
+    assert_eq!(d.integrator.mode.as_deref(), Some("live"));
+    assert_eq!(
+        d.integrator.fusion.as_deref(),
+        Some("uncorrected-wide-gate")
+    );
+    assert_eq!(d.integrator.gate_probability, Some(0.995));
+    assert_eq!(d.integrator.wide_gate_m, Some(1500.0));
+    // All three tables are optional; [output] alone takes the default SAC/SIC.
+    let d = parse(GOOD).expect("good deployment");
+    assert_eq!(d.output, None);
+    assert_eq!(d.recording_date_utc_ns, None);
+    assert_eq!(d.integrator, Default::default());
+    let d = parse(&format!("{GOOD}\n[output]\ncat062 = \"file:/tmp/t.ast\"\n")).expect("file");
+    let o = d.output.expect("[output]");
+    assert_eq!(
+        (o.destination.as_str(), o.sac, o.sic),
+        ("file:/tmp/t.ast", 0, 100)
+    );
+}
+
+#[test]
+fn bad_output_recording_and_integrator_keys_are_named() {
+    let with = |from: &str, to: &str| {
+        let text = format!("{GOOD}{}", SITE_KEYS.replace(from, to));
+        parse(&text)
+            .expect_err("deployment should be rejected")
+            .to_string()
+    };
+    for (from, to, key) in [
+        ("sic = 200", "sic = 256", "output.sic"),
+        (
+            "udp://239.255.0.62:8600",
+            "tcp://239.255.0.62:8600",
+            "output.cat062",
+        ),
+        ("239.255.0.62:8600", "239.255.0.62:0", "output.cat062"),
+        ("?iface=127.0.0.1", "?iface=eth0", "output.cat062"),
+        ("2024-02-29", "2023-02-29", "recording.date"),
+        ("2024-02-29", "29.02.2024", "recording.date"),
+        ("mode = \"live\"", "mode = \"fast\"", "integrator.mode"),
+        ("uncorrected-wide-gate", "widest", "integrator.fusion"),
+        ("0.995", "1.0", "integrator.gate_probability"),
+        ("1500.0", "-1.0", "integrator.wide_gate_m"),
+    ] {
+        let e = with(from, to);
+        assert!(e.contains(key), "{from} -> {to}: {e}");
+    }
+    // Unknown keys in the new tables stay errors naming the key.
+    for (from, to, key) in [
+        ("sac = 7", "sacc = 7", "sacc"),
+        ("date = ", "day = ", "day"),
+        ("wide_gate_m", "wide_gate", "wide_gate"),
+        ("[output]", "[outputs]", "outputs"),
+    ] {
+        let e = with(from, to);
+        assert!(
+            e.contains(key) && e.contains("unknown"),
+            "{from} -> {to}: {e}"
+        );
+    }
+}
