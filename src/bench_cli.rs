@@ -25,6 +25,7 @@ pub enum PerfCommand {
     /// udp_hop (CAT048 over UDP loopback) and pipeline (publisher → integrator → targets,
     /// calibrator running), as HDR percentiles and the ratios.
     Latency {
+        /// Print the result as one JSON object on standard output.
         #[arg(long)]
         json: bool,
         /// Measured samples per part, after the warm-up.
@@ -52,6 +53,7 @@ pub enum PerfCommand {
     /// Highest zero-loss plots/s end to end (one-plot samples and sector slices; 100, 1,000
     /// and 10,000 aircraft), and the integrator's processing cost per plot.
     Throughput {
+        /// Print the result as one JSON object on standard output.
         #[arg(long)]
         json: bool,
         /// Wall seconds of each pipeline run.
@@ -60,6 +62,7 @@ pub enum PerfCommand {
         /// Picture sizes (simultaneous aircraft).
         #[arg(long, value_delimiter = ',', default_values_t = [100u32, 1_000, 10_000])]
         aircraft: Vec<u32>,
+        /// How the publishers batch: one plot per sample, or one antenna sector per sample.
         #[arg(long, value_enum, value_delimiter = ',', default_values_t = [BatchingArg::Plot, BatchingArg::Sector])]
         batching: Vec<BatchingArg>,
         /// Timed plots of the in-process integrator cost, about.
@@ -77,6 +80,7 @@ pub enum PerfCommand {
         /// Scenario file (TOML); default: the embedded default scenario.
         #[arg(long)]
         scenario: Option<PathBuf>,
+        /// Print the result as one JSON object on standard output.
         #[arg(long)]
         json: bool,
         /// Simulate only the first this many seconds of the scenario (Stone Soup tracks

@@ -128,9 +128,10 @@ struct PublisherArgs {
     /// CAT048 plots and CAT034 sector messages to udp://GROUP:PORT[?iface=ADDR].
     #[arg(long, conflicts_with = "config")]
     emit: Option<String>,
-    /// SAC/SIC the emitted ASTERIX carries (default: SAC 0, SIC = radar id).
+    /// SAC the emitted ASTERIX carries (I048/010, I034/010).
     #[arg(long, default_value_t = 0)]
     sac: u8,
+    /// SIC the emitted ASTERIX carries (default: the radar id).
     #[arg(long)]
     sic: Option<u8>,
     /// With --config: stop a live source after this many seconds.
@@ -172,9 +173,10 @@ struct IntegratorArgs {
     /// Send the fused targets as ASTERIX CAT062 to udp://ADDR:PORT[?iface=ADDR] or file:PATH.
     #[arg(long)]
     cat062: Option<String>,
-    /// SAC/SIC of the CAT062 output.
+    /// SAC of the CAT062 output (I062/010).
     #[arg(long, default_value_t = 0)]
     cat062_sac: u8,
+    /// SIC of the CAT062 output (I062/010).
     #[arg(long, default_value_t = 100)]
     cat062_sic: u8,
     /// Target consumers that must be connected (handshake) before the first plot is
@@ -188,14 +190,16 @@ struct IntegratorArgs {
 
 #[derive(clap::Args, Debug)]
 struct RunArgs {
-    /// The deployment file.
+    /// The deployment file (TOML): radars, their sources, [output], [recording], [integrator].
     #[arg(long)]
     config: PathBuf,
+    /// Print the report as one JSON object on standard output.
     #[arg(long)]
     json: bool,
     /// Stop live sources after this many seconds (recordings end on their own).
-    #[arg(long)]
-    duration: Option<f64>,
+    /// `--duration` is the old name.
+    #[arg(long = "duration-s", alias = "duration")]
+    duration_s: Option<f64>,
     /// Stop everything and fail after this many seconds.
     #[arg(long, default_value_t = 3600.0)]
     timeout_s: f64,
@@ -247,8 +251,10 @@ enum BenchCommand {
 
 #[derive(clap::Args, Debug)]
 struct BenchAccuracyArgs {
+    /// Monte Carlo runs per scenario (one seed each).
     #[arg(long, default_value_t = 50)]
     seeds: u32,
+    /// The first seed; the runs take first-seed, first-seed + 1, ...
     #[arg(long, default_value_t = 1)]
     first_seed: u64,
     /// Worker threads (0: one per core).
@@ -270,6 +276,7 @@ struct BenchAccuracyArgs {
     /// `--min-crossing-angle-deg` override it.
     #[arg(long)]
     calibrator_config: Option<PathBuf>,
+    /// Print the report as one JSON object on standard output.
     #[arg(long)]
     json: bool,
 }
@@ -282,9 +289,10 @@ const MAX_SECONDS: f64 = 1e9;
 /// [`min`, [`MAX_SECONDS`]], or one clear error line.
 fn seconds(flag: &str, value: f64, min: f64) -> anyhow::Result<Duration> {
     if !(value.is_finite() && (min..=MAX_SECONDS).contains(&value)) {
-        anyhow::bail!(
+        return Err(crate::exit::UsageError(format!(
             "--{flag} must be a number of seconds within [{min}, {MAX_SECONDS:e}], got {value}"
-        );
+        ))
+        .into());
     }
     Ok(Duration::from_secs_f64(value))
 }
@@ -323,7 +331,7 @@ pub fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("boresight: error: {e:#}");
-            ExitCode::from(2)
+            ExitCode::from(crate::exit::code_of(&e))
         }
     }
 }
@@ -399,11 +407,19 @@ fn publish_deployed(args: &PublisherArgs, path: &std::path::Path) -> anyhow::Res
         .radar(radar)
         .with_context(|| format!("radar {radar} is not in {}", path.display()))?;
     let spec = boresight_publisher::source::SourceSpec::parse(&deployed.source)?;
+    let mut source = boresight_publisher::source::SourceConfig::from_deployed(deployed);
+    // A raw recording carries only times of day: `[recording] date` says which day.
+    // Captures (pcap) carry their own dates, and a live feed is now.
+    if matches!(spec, boresight_publisher::source::SourceSpec::File(_)) {
+        if let Some(reference) = deployment.recording_reference_utc_ns() {
+            source.reference_utc_ns = Some(reference);
+        }
+    }
     let cfg = boresight_publisher::feeds::FeedConfig {
         prefix: args.common.prefix.clone(),
         radar_id: radar,
         spec,
-        source: boresight_publisher::source::SourceConfig::from_deployed(deployed),
+        source,
         wait_subscribers: args.wait_subscribers,
         wait_timeout: seconds("wait-timeout-s", args.wait_timeout_s, 0.0)?,
         duration: args
@@ -461,9 +477,10 @@ fn calibrator(args: CalibratorArgs) -> anyhow::Result<ExitCode> {
     cfg.state_path = state;
     if !(publish_period_s.is_finite() && publish_period_s > 0.0 && publish_period_s <= MAX_SECONDS)
     {
-        anyhow::bail!(
+        return Err(crate::exit::UsageError(format!(
             "--publish-period-s must be a positive number of seconds up to {MAX_SECONDS:e}, got {publish_period_s}"
-        );
+        ))
+        .into());
     }
     cfg.publish_period_s = publish_period_s;
     cfg.engine.estimator = estimator.kind();
@@ -597,7 +614,7 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let RunArgs {
         config,
         json,
-        duration,
+        duration_s: duration,
         timeout_s,
         prefix,
         quiet,
@@ -605,7 +622,7 @@ fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     } = args;
     let timeout = seconds("timeout-s", timeout_s, 1.0)?;
     if let Some(d) = duration {
-        seconds("duration", d, 0.0)?;
+        seconds("duration-s", d, 0.0)?;
     }
     let deployment = boresight_scenario::deployment::Deployment::from_file(&config)?;
     launcher::run_deployment(
@@ -644,4 +661,73 @@ fn demo(args: DemoArgs) -> anyhow::Result<ExitCode> {
         !quiet,
         report.as_deref(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    /// Every argument of every subcommand says what it is in `--help`.
+    #[test]
+    fn every_argument_has_help_text() {
+        fn walk(cmd: &clap::Command, path: &str, missing: &mut Vec<String>) {
+            for a in cmd.get_arguments() {
+                let id = a.get_id().as_str();
+                if id == "help" || id == "version" || a.is_positional() && a.get_help().is_some() {
+                    continue;
+                }
+                if a.get_help().is_none() && a.get_long_help().is_none() {
+                    missing.push(format!("{path} --{}", a.get_long().unwrap_or(id)));
+                }
+            }
+            for sub in cmd.get_subcommands() {
+                walk(sub, &format!("{path} {}", sub.get_name()), missing);
+            }
+        }
+        let mut missing = Vec::new();
+        walk(&Cli::command(), "boresight", &mut missing);
+        assert!(missing.is_empty(), "arguments without help: {missing:?}");
+        Cli::command().debug_assert();
+    }
+
+    /// Durations are `--…-s` everywhere; `run --duration` stays as a hidden alias.
+    #[test]
+    fn durations_are_named_with_their_unit() {
+        let cli =
+            Cli::try_parse_from(["boresight", "run", "--config", "d.toml", "--duration", "5"])
+                .expect("old name still parses");
+        let Command::Run(args) = cli.command else {
+            panic!("run")
+        };
+        assert_eq!(args.duration_s, Some(5.0));
+        let cli = Cli::try_parse_from([
+            "boresight",
+            "run",
+            "--config",
+            "d.toml",
+            "--duration-s",
+            "7",
+        ])
+        .expect("new name");
+        let Command::Run(args) = cli.command else {
+            panic!("run")
+        };
+        assert_eq!(args.duration_s, Some(7.0));
+        fn walk(cmd: &clap::Command, bad: &mut Vec<String>) {
+            for a in cmd.get_arguments() {
+                let long = a.get_long().unwrap_or("");
+                let timed = ["duration", "timeout", "period"]
+                    .iter()
+                    .any(|w| long.contains(w));
+                if timed && !long.ends_with("-s") {
+                    bad.push(long.to_string());
+                }
+            }
+            cmd.get_subcommands().for_each(|s| walk(s, bad));
+        }
+        let mut bad = Vec::new();
+        walk(&Cli::command(), &mut bad);
+        assert!(bad.is_empty(), "durations without a unit: {bad:?}");
+    }
 }

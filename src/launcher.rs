@@ -133,10 +133,11 @@ impl Plan {
         progress: bool,
     ) -> Self {
         // Recordings are replays: ordered behind the watermarks. Live feeds: on arrival.
-        let mode = if all_sources_recorded(deployment) {
-            "deterministic"
-        } else {
-            "live"
+        // `[integrator] mode` overrides.
+        let mode = match deployment.integrator.mode.as_deref() {
+            Some(m) => m,
+            None if all_sources_recorded(deployment) => "deterministic",
+            None => "live",
         };
         let mut duration_args = Vec::new();
         if let Some(d) = duration {
@@ -147,7 +148,7 @@ impl Plan {
         // The CLI checked `duration` (finite, at most 1e9 s); a bad value here stops nothing.
         let stop_publishers_after =
             duration.and_then(|d| Duration::try_from_secs_f64(d.max(0.0) + 5.0).ok());
-        Self::pipeline(
+        let mut plan = Self::pipeline(
             vec!["--config".into(), config_path.display().to_string()],
             mode,
             deployment
@@ -156,7 +157,16 @@ impl Plan {
                 .map(|r| (r.site.id, duration_args.clone())),
             stop_publishers_after,
             progress,
-        )
+        );
+        let integrator_args = deployment_integrator_args(deployment);
+        for p in plan
+            .processes
+            .iter_mut()
+            .filter(|p| p.role == Role::Integrator)
+        {
+            p.args.extend(integrator_args.iter().cloned());
+        }
+        plan
     }
 
     /// The plan with `args` added to the calibrator's own arguments (`--estimator joint`).
@@ -244,6 +254,32 @@ impl Plan {
     }
 }
 
+/// The integrator's arguments from the deployment file's `[integrator]` and `[output]`.
+fn deployment_integrator_args(deployment: &Deployment) -> Vec<String> {
+    let mut args = Vec::new();
+    let i = &deployment.integrator;
+    if let Some(f) = &i.fusion {
+        args.extend(["--fusion".to_string(), f.clone()]);
+    }
+    if let Some(p) = i.gate_probability {
+        args.extend(["--gate-probability".to_string(), p.to_string()]);
+    }
+    if let Some(w) = i.wide_gate_m {
+        args.extend(["--wide-gate-m".to_string(), w.to_string()]);
+    }
+    if let Some(o) = &deployment.output {
+        args.extend([
+            "--cat062".to_string(),
+            o.destination.clone(),
+            "--cat062-sac".to_string(),
+            o.sac.to_string(),
+            "--cat062-sic".to_string(),
+            o.sic.to_string(),
+        ]);
+    }
+    args
+}
+
 /// Whether every radar of the deployment reads a recording (the run then ends when they
 /// are exhausted).
 fn all_sources_recorded(deployment: &Deployment) -> bool {
@@ -290,11 +326,12 @@ pub fn launch(
         Outcome::Finished(r) => finish(*r),
         Outcome::ChildFailed(msg) => {
             eprintln!("launcher: {msg}; stopped the others");
-            Ok(ExitCode::from(1))
+            Ok(ExitCode::from(crate::exit::FAILURE))
         }
         Outcome::Interrupted => {
-            eprintln!("launcher: interrupted; stopped every process");
-            Ok(ExitCode::from(130))
+            let code = crate::exit::termination_code();
+            eprintln!("launcher: interrupted; stopped every process (exit {code})");
+            Ok(ExitCode::from(code))
         }
     }
 }
@@ -374,6 +411,8 @@ fn run_fleet(
     let _guard = waitset
         .attach_notification(&target_listener)
         .map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
+    // After the WaitSet installed iceoryx2's handlers: which signal ends the run sets the exit code.
+    crate::exit::watch_termination_signals();
     let mut collector = TargetCollector::new();
     let corrections = services.correction_subscriber()?;
     let mut progress =
@@ -632,7 +671,7 @@ pub fn run_deployment(
         }
     }
     if !all_sources_recorded(deployment) && duration.is_none() {
-        eprintln!("launcher: live sources run until Ctrl-C (or give --duration S)");
+        eprintln!("launcher: live sources run until Ctrl-C (or give --duration-s S)");
     }
     let plan = Plan::from_deployment(deployment, config_path, duration, progress);
     launch(&plan, prefix, timeout, |r| {
@@ -674,7 +713,7 @@ fn emit_report<R: serde::Serialize>(
     Ok(if !data_lost {
         ExitCode::SUCCESS
     } else {
-        ExitCode::from(3)
+        ExitCode::from(crate::exit::DATA_LOST)
     })
 }
 
@@ -762,18 +801,17 @@ mod tests {
         );
     }
 
+    /// Two radars, 4 and 7, whose sources are `SOURCE4` and `SOURCE7`.
+    const DEPLOYMENT_TEXT: &str = "[origin]\nlat_deg = 48.0\nlon_deg = 11.0\nalt_m = 0.0\n\
+        [[radar]]\nid = 4\nname = \"R4\"\nsac = 0\nsic = 4\nlat_deg = 48.0\nlon_deg = 10.5\nalt_m = 300.0\n\
+        sigma_range_m = 50.0\nsigma_azimuth_deg = 0.05\nsource = \"SOURCE4\"\n\
+        [[radar]]\nid = 7\nname = \"R7\"\nsac = 0\nsic = 7\nlat_deg = 48.0\nlon_deg = 11.5\nalt_m = 300.0\n\
+        sigma_range_m = 50.0\nsigma_azimuth_deg = 0.05\nsource = \"SOURCE7\"\n";
+
     fn deployment(sources: [&str; 2]) -> Deployment {
-        let radar = |id: u16, lon: f64, source: &str| {
-            format!(
-                "\n[[radar]]\nid = {id}\nname = \"R{id}\"\nsac = 0\nsic = {id}\nlat_deg = 48.0\nlon_deg = {lon:?}\nalt_m = 300.0\n\
-                 sigma_range_m = 50.0\nsigma_azimuth_deg = 0.05\nsource = \"{source}\"\n"
-            )
-        };
-        let text = format!(
-            "[origin]\nlat_deg = 48.0\nlon_deg = 11.0\nalt_m = 0.0\n{}{}",
-            radar(4, 10.5, sources[0]),
-            radar(7, 11.5, sources[1])
-        );
+        let text = DEPLOYMENT_TEXT
+            .replace("SOURCE4", sources[0])
+            .replace("SOURCE7", sources[1]);
         Deployment::from_toml_str(&text, "test deployment").expect("deployment")
     }
 
@@ -807,6 +845,30 @@ mod tests {
                 publisher(7),
             ]
         );
+    }
+
+    #[test]
+    fn a_deployment_file_gives_the_integrator_its_output_and_settings() {
+        let text = format!(
+            "{}\n[output]\ncat062 = \"udp://239.255.0.62:8600\"\nsic = 9\n\n\
+             [integrator]\nmode = \"live\"\nfusion = \"uncorrected-wide-gate\"\n\
+             gate_probability = 0.95\nwide_gate_m = 1500.0\n",
+            DEPLOYMENT_TEXT
+                .replace("SOURCE4", "file:/rec/r4.ast")
+                .replace("SOURCE7", "file:/rec/r7.ast")
+        );
+        let d = Deployment::from_toml_str(&text, "t").expect("deployment");
+        let plan = Plan::from_deployment(&d, Path::new("/d.toml"), None, false);
+        assert_eq!(
+            plan.processes[1].args.join(" "),
+            "--mode live --wait-target-subscribers 1 --fusion uncorrected-wide-gate \
+             --gate-probability 0.95 --wide-gate-m 1500 \
+             --cat062 udp://239.255.0.62:8600 --cat062-sac 0 --cat062-sic 9"
+        );
+        // Only the integrator gets them.
+        assert!(plan.processes.iter().all(
+            |p| p.role == Role::Integrator || !p.args.iter().any(|a| a.starts_with("--cat062"))
+        ));
     }
 
     #[test]

@@ -5,6 +5,7 @@
 mod bench_cli;
 mod cli;
 mod evaluation;
+mod exit;
 mod launcher;
 mod report;
 

@@ -487,7 +487,7 @@ fn numbers_no_run_can_use_are_one_clear_error() {
     let d = deploy.to_str().unwrap();
     refused(
         &["run", "--config", d, "--duration", "1e30"],
-        "--duration must be",
+        "--duration-s must be",
     );
     refused(
         &["run", "--config", d, "--timeout-s", "1e300"],
