@@ -2,13 +2,15 @@
 # The one command that runs every test of boresight on a fresh machine:
 #   bash scripts/test.sh
 # It installs what the tests need (a Python virtual environment with the
-# outside reference implementations: pymap3d, pyproj, libasterix, stonesoup), checks the
+# outside reference implementations: pymap3d, pyproj, libasterix, stonesoup; Wireshark's
+# tshark for its ASTERIX dissector), checks the
 # formatting and the lints (warnings are errors), builds the workspace and runs
 # all tests with cargo-nextest (falling back to cargo test).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 bash scripts/setup-python.sh
+bash scripts/setup-tshark.sh
 export BORESIGHT_PYTHON="$root/.venv/bin/python"
 export PATH="$root/.venv/bin:$PATH"
 cargo fmt --all --check

@@ -327,6 +327,17 @@ fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Every log line of a role says which process it is ("publisher{radar=3}: ..."), so the
+    // children's lines on the launcher's standard error tell themselves apart.
+    let span = match &cli.command {
+        Command::Publisher(a) => tracing::info_span!("publisher", radar = a.radar),
+        Command::Calibrator(_) => tracing::info_span!("calibrator"),
+        Command::Integrator(_) => tracing::info_span!("integrator"),
+        Command::Run(_) => tracing::info_span!("run"),
+        Command::Demo(_) => tracing::info_span!("demo"),
+        Command::Bench { .. } => tracing::info_span!("bench"),
+    };
+    let _entered = span.enter();
     match dispatch(cli.command) {
         Ok(code) => code,
         Err(e) => {

@@ -457,6 +457,11 @@ pub fn random_target(r: &mut impl Rng, id: u64) -> Target {
         } else {
             0
         },
+        mode_3a: if r.random_bool(0.6) {
+            Target::MODE_3A_PRESENT | r.random_range(0..=0o7777)
+        } else {
+            0
+        },
         status: status as u8,
         ..Target::default()
     }
@@ -518,7 +523,9 @@ fn targets_become_cat062_records_within_the_lsb() {
         assert_eq!(s.cnf, status == TargetStatus::Tentative);
         assert_eq!(s.tse().unwrap_or(false), status == TargetStatus::Deleted);
         assert_eq!(s.sim().unwrap_or(false), t.newest_plot_truth_id != 0);
-        assert_eq!(s.mon, t.radar_mask.count_ones() > 1);
+        // MON: 1 = mono-sensor track.
+        assert_eq!(s.mon, t.radar_mask.count_ones() <= 1);
+        assert_eq!(rec.mode_3a.map(|m| m.code), t.mode_3a_code());
         match rec.measured_flight_level {
             Some(q) => assert!((f64::from(q) * 25.0 * 0.3048 - t.altitude_m).abs() < 1e-6),
             None => assert!(t.altitude_m.is_nan()),

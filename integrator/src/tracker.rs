@@ -822,6 +822,11 @@ impl Tracker {
             newest_plot_radar_id: track.newest.radar_id,
             status: status as u8,
             _reserved: 0,
+            mode_3a: track
+                .identity()
+                .mode_3a
+                .map_or(0, |c| Target::MODE_3A_PRESENT | (c & 0x0FFF)),
+            _reserved2: [0; 6],
         }
     }
 }

@@ -327,3 +327,20 @@ fn bad_output_recording_and_integrator_keys_are_named() {
         );
     }
 }
+
+/// The example deployments in deploy/ are valid, with their [output] and [recording].
+#[test]
+fn the_example_deployments_are_valid() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy");
+    let live = Deployment::from_file(&dir.join("site-live.toml")).expect("site-live.toml");
+    assert_eq!(live.radar_ids(), vec![1, 2, 3]);
+    let out = live.output.expect("[output]");
+    assert_eq!(out.destination, "udp://239.255.0.62:8600?iface=10.10.0.20");
+    assert!(live.radars.iter().all(|r| r.source.contains(":8600")));
+    let rec = Deployment::from_file(&dir.join("site-recorded.toml")).expect("site-recorded.toml");
+    assert_eq!(rec.radar_ids(), vec![1, 2, 3]);
+    assert!(rec.recording_date_utc_ns.is_some());
+    // Relative paths are beside the file, the CAT062 output's too.
+    let out = rec.output.expect("[output]");
+    assert!(out.destination.starts_with("file:") && out.destination.contains("deploy/recordings/"));
+}

@@ -28,7 +28,7 @@ impl TargetStatus {
 /// One track update.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::Target::v1")]
+#[type_name("boresight::Target::v2")]
 pub struct Target {
     /// System track number, unique for the run; never 0.
     pub track_id: u64,
@@ -61,9 +61,14 @@ pub struct Target {
     /// [`TargetStatus`] as u8.
     pub status: u8,
     pub _reserved: u8,
+    /// Mode 3/A code of the track's newest plot with one (12 bits, octal digits ABCD), with
+    /// [`Target::MODE_3A_PRESENT`] set; 0 = none. (v2)
+    pub mode_3a: u16,
+    pub _reserved2: [u8; 6],
 }
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
-const _: () = assert!(std::mem::size_of::<Target>() == 176 && std::mem::align_of::<Target>() == 8);
+// v2 (184 bytes) added `mode_3a`; v1 was 176.
+const _: () = assert!(std::mem::size_of::<Target>() == 184 && std::mem::align_of::<Target>() == 8);
 
 const _: () = assert!(MAX_RADARS <= 32, "radar_mask is 32 bits");
 
@@ -87,6 +92,8 @@ impl Default for Target {
             newest_plot_radar_id: 0,
             status: TargetStatus::Tentative as u8,
             _reserved: 0,
+            mode_3a: 0,
+            _reserved2: [0; 6],
         }
     }
 }
@@ -119,6 +126,14 @@ pub enum TargetRejection {
 }
 
 impl Target {
+    /// Set in [`Target::mode_3a`] when the track has a Mode 3/A code.
+    pub const MODE_3A_PRESENT: u16 = 0x8000;
+
+    /// The track's Mode 3/A code (12 bits), if it has one.
+    pub fn mode_3a_code(&self) -> Option<u16> {
+        (self.mode_3a & Self::MODE_3A_PRESENT != 0).then_some(self.mode_3a & 0x0FFF)
+    }
+
     pub fn status(&self) -> Option<TargetStatus> {
         TargetStatus::from_u8(self.status)
     }

@@ -11,19 +11,21 @@
 //! | `status`, `radar_mask`, `newest_plot_truth_id` | I062/080 (below) |
 //! | `altitude_m` back to flight level | I062/136 measured flight level (1/4 FL), when known and credible |
 //! | `mode_s_address` | I062/380 subfield ADR, when known |
+//! | `mode_3a` (newest plot's code) | I062/060 Mode 3/A, when known |
 //!
 //! I062/080 track status: CNF (tentative) set for [`TargetStatus::Tentative`], clear for
 //! confirmed and deleted; a [`TargetStatus::Deleted`] update also sets TSE (last message for
-//! this track) in the first extension. MON (multisensor) is set when more than one radar
-//! contributed over the last scan; SIM (first extension) when the track is made of
+//! this track) in the first extension. MON (mono-sensor track) is set when at most one radar
+//! contributed over the last scan (the standard's meaning: 1 = monosensor, 0 = multisensor); SIM (first extension) when the track is made of
 //! simulated plots. SRC (source of calculated altitude) is 0 (no source): boresight sends no
 //! calculated altitude (I062/130, I062/135), only the measured flight level.
 //!
-//! I062/060 Mode 3/A is not filled: the wire contract's `Target` carries no Mode 3/A code.
-//! A caller that knows one sets [`Cat062Record::mode_3a`] itself.
+//! I062/060 Mode 3/A carries the track's newest plot's code (V = 0, G = 0, CH = 0).
 
 use super::MappingError;
-use crate::cat062::{AircraftDerivedData, TrackPosition, TrackStatus, TrackVelocity, WgsPosition};
+use crate::cat062::{
+    AircraftDerivedData, TrackMode3A, TrackPosition, TrackStatus, TrackVelocity, WgsPosition,
+};
 use crate::{Cat062Record, SacSic, TimeOfDay, FT_M};
 use boresight_geo::{PlaneXy, Stereographic};
 use boresight_wire::{Target, TargetStatus};
@@ -89,8 +91,9 @@ pub fn cat062_from_target(
     } else {
         Vec::new()
     };
+    // MON = 1: a mono-sensor track (one radar over the last scan), 0: multi-sensor.
     let track_status = TrackStatus {
-        mon: target.radar_mask.count_ones() > 1,
+        mon: target.radar_mask.count_ones() <= 1,
         spi: false,
         mrh: false,
         src: 0,
@@ -117,6 +120,14 @@ pub fn cat062_from_target(
         track_status: Some(track_status),
         measured_flight_level,
         aircraft_derived,
+        // I062/060: V = 0 (code validated), G = 0, CH = 0 (no change seen: the track keeps
+        // the newest plot's code).
+        mode_3a: target.mode_3a_code().map(|code| TrackMode3A {
+            v: false,
+            g: false,
+            ch: false,
+            code,
+        }),
         ..Cat062Record::default()
     })
 }

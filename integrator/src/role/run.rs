@@ -98,6 +98,9 @@ pub struct IntegratorReport {
     pub correction_tables_received: u64,
     pub corrections_rejected: u64,
     pub cat062: Option<super::cat062_out::Cat062Stats>,
+    /// What the CAT062 output lost without stopping fusion (failed sends, a full queue).
+    #[serde(default)]
+    pub cat062_losses: Option<super::cat062_out::Cat062Losses>,
     /// Per plot batch, µs: from the newest plot's publication to the integrator taking it
     /// (the hop, plus any queueing), and from taking it to its target updates being sent
     /// (correction lookup, tracking, publication).
@@ -132,7 +135,8 @@ struct Shell {
     batch_sequence: u64,
     targets_published: u64,
     tables_received: u64,
-    cat062: Option<super::cat062_out::Cat062Output>,
+    /// The CAT062 output's thread: fed without blocking, its failures only counted.
+    cat062: Option<super::cat062_out::Cat062Thread>,
     failure: Option<IntegratorRoleError>,
     arrival_ns: hdrhistogram::Histogram<u64>,
     processing_ns: hdrhistogram::Histogram<u64>,
@@ -208,7 +212,7 @@ impl Shell {
             .map_err(|e| IntegratorRoleError::Publish(format!("notify: {e:?}")))?;
         self.targets_published += targets.len() as u64;
         if let Some(out) = &mut self.cat062 {
-            out.send(targets)?;
+            out.submit(targets);
         }
         Ok(())
     }
@@ -306,8 +310,9 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         targets_published: 0,
         tables_received: 0,
         cat062: match &cfg.cat062 {
-            Some((dest, sac, sic)) => Some(super::cat062_out::Cat062Output::open(
-                dest, *sac, *sic, cfg.origin,
+            Some((dest, sac, sic)) => Some(super::cat062_out::Cat062Thread::start(
+                super::cat062_out::Cat062Output::open(dest, *sac, *sic, cfg.origin)?,
+                super::cat062_out::CAT062_QUEUE_BATCHES,
             )?),
             None => None,
         },
@@ -343,7 +348,7 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
     }
     shell.publish(&[], true)?;
     if let Some(out) = &mut shell.cat062 {
-        out.finish()?;
+        out.finish();
     }
     Ok(report(
         &shell,
@@ -404,7 +409,8 @@ fn report(
             .load(std::sync::atomic::Ordering::Relaxed),
         correction_tables_received: shell.tables_received,
         corrections_rejected: shell.table.stats().rejected_total(),
-        cat062: shell.cat062.as_ref().map(|o| o.stats),
+        cat062: shell.cat062.as_ref().map(|o| o.stats().0),
+        cat062_losses: shell.cat062.as_ref().map(|o| o.stats().1),
         arrival_us: Percentiles::of(&shell.arrival_ns, NS_PER_US),
         processing_us: Percentiles::of(&shell.processing_ns, NS_PER_US),
         tracking_us: Percentiles::of(&shell.tracking_ns, NS_PER_US),
