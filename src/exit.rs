@@ -11,7 +11,6 @@
 
 use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
 
-pub const SUCCESS: u8 = 0;
 pub const FAILURE: u8 = 1;
 pub const USAGE: u8 = 2;
 pub const DATA_LOST: u8 = 3;
@@ -61,7 +60,8 @@ extern "C" fn record(signal: libc::c_int) {
 }
 
 /// Records which of SIGINT/SIGTERM comes, in front of the handlers already installed
-/// (iceoryx2's, which wake its waits): call after the process's `WaitSet` exists.
+/// (iceoryx2's, which wake its waits): call after the process's `WaitSet` waited once
+/// (iceoryx2 installs its handlers lazily); calling again is harmless.
 pub fn watch_termination_signals() {
     for (slot, signal) in [libc::SIGINT, libc::SIGTERM].into_iter().enumerate() {
         // SAFETY: plain sigaction calls on zeroed, then filled, structs.
@@ -69,6 +69,9 @@ pub fn watch_termination_signals() {
             let mut old: libc::sigaction = std::mem::zeroed();
             if libc::sigaction(signal, std::ptr::null(), &mut old) != 0 {
                 continue;
+            }
+            if old.sa_sigaction == record as extern "C" fn(libc::c_int) as usize {
+                continue; // already ours
             }
             if old.sa_flags & libc::SA_SIGINFO != 0 {
                 // A three-argument handler cannot be chained through `record`: leave it.

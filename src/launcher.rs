@@ -436,6 +436,7 @@ fn run_fleet(
     let mut stop_sent = vec![false; plan.processes.len()];
 
     loop {
+        crate::exit::watch_termination_signals();
         let woke = waitset.wait_and_process_once_with_timeout(
             |_| {
                 let _ = target_listener.try_wait(|_| {});

@@ -8,6 +8,10 @@ use common::*;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+extern "C" {
+    fn kill(pid: i32, sig: i32) -> i32;
+}
+
 /// The scenario's radars as live UDP feeds on loopback, CAT062 out to `output`.
 fn deployment_for(scenario: &Scenario, base_port: u16, output: &str) -> String {
     let mut s = format!(
@@ -142,6 +146,7 @@ fn sigterm_ends_a_live_run_with_143_and_a_bad_file_with_2() {
     std::thread::sleep(Duration::from_secs(4)); // every process started
                                                 // SAFETY: kill(2) on our own child.
     unsafe { kill(pid, 15) };
+    std::thread::sleep(Duration::from_millis(1));
     let out = runner.finish(Duration::from_secs(60));
     let leftovers = shm_leftovers(&pfx);
     sweep(&pfx);
