@@ -29,12 +29,24 @@ impl std::fmt::Display for UsageError {
 
 impl std::error::Error for UsageError {}
 
-/// The exit code of an error that ended a command: [`USAGE`] for bad arguments and invalid
-/// scenario or deployment files, else [`FAILURE`].
+/// The exit code of an error that ended a command: [`USAGE`] for what the user asked that
+/// cannot be done as asked, refused before any work starts (bad arguments, invalid scenario or
+/// deployment files, a source that is no recording, a prefix another run holds, a calibrator
+/// state path that is not private or holds a state not asked to be resumed), else [`FAILURE`].
 pub fn code_of(e: &anyhow::Error) -> u8 {
-    let usage = e
-        .chain()
-        .any(|c| c.is::<UsageError>() || c.is::<boresight_scenario::ScenarioError>());
+    use boresight_calibrator::role::CalibratorRoleError;
+    let usage = e.chain().any(|c| {
+        c.is::<UsageError>()
+            || c.is::<boresight_scenario::ScenarioError>()
+            || matches!(
+                c.downcast_ref::<boresight_lifecycle::LifecycleError>(),
+                Some(boresight_lifecycle::LifecycleError::PrefixInUse { .. })
+            )
+            || matches!(
+                c.downcast_ref::<CalibratorRoleError>(),
+                Some(CalibratorRoleError::StateDir { .. } | CalibratorRoleError::StaleState { .. })
+            )
+    });
     if usage {
         USAGE
     } else {

@@ -688,8 +688,9 @@ pub fn run_deployment(
         use boresight_publisher::source::{check_recording, SourceSpec};
         let spec = SourceSpec::parse(&r.source)?;
         if let SourceSpec::File(path) | SourceSpec::Pcap(path) = &spec {
-            check_recording(path)
-                .map_err(|cause| anyhow::anyhow!("radar {} source {spec}: {cause}", r.site.id))?;
+            check_recording(path).map_err(|cause| {
+                crate::exit::UsageError(format!("radar {} source {spec}: {cause}", r.site.id))
+            })?;
         }
     }
     if !all_sources_recorded(deployment) && duration.is_none() {

@@ -252,9 +252,18 @@ fn fused_targets_go_out_as_cat062() {
     let cat062 = &report["cat062"];
     let records = cat062["records"].as_u64().unwrap();
     assert!(records > 500, "{report}");
+    // Every update is sent, unrepresentable, or counted lost (a failed write, or dropped
+    // because the writer thread fell behind fusion: that never blocks fusion).
+    let queue_dropped = report["cat062_losses"]["queue_full_targets"]
+        .as_u64()
+        .unwrap_or(0);
     assert_eq!(
-        records + cat062["not_representable"].as_u64().unwrap(),
-        report["target_updates_published"].as_u64().unwrap()
+        records
+            + cat062["not_representable"].as_u64().unwrap()
+            + cat062["records_lost"].as_u64().unwrap_or(0)
+            + queue_dropped,
+        report["target_updates_published"].as_u64().unwrap(),
+        "{report}"
     );
     // Our decoder reads the file back: every block CAT062, every record there.
     let bytes = std::fs::read(&out_file).unwrap();

@@ -192,7 +192,8 @@ fn libasterix_and_proj_read_our_targets_and_plots_back() {
             assert_eq!(n(rec, "040"), tg.track_id % 65_536);
             let status = tg.status().expect("status");
             assert_eq!(n(rec, "080.CNF") == 1, status == TargetStatus::Tentative);
-            assert_eq!(n(rec, "080.MON") == 1, tg.radar_mask.count_ones() > 1);
+            // MON: a mono-sensor track (one radar contributed).
+            assert_eq!(n(rec, "080.MON") == 1, tg.radar_mask.count_ones() == 1);
             let ext = |k: &str| rec["nodes"][k].as_u64().unwrap_or(0) == 1;
             assert_eq!(ext("080.TSE"), status == TargetStatus::Deleted);
             assert_eq!(ext("080.SIM"), tg.newest_plot_truth_id != 0);

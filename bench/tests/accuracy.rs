@@ -148,7 +148,16 @@ fn check_report(report: &AccuracyReport, seeds: u32) {
 
 #[test]
 fn weighted_is_near_the_bound_and_the_report_is_consistent() {
-    let report = accuracy::run(&args(4, 300.0, 2)).unwrap();
+    // The weighted estimator's σ is compared with the azimuth-only bound, so the weighted
+    // configuration is selected (the default, joint, reports the joint problem's bound).
+    let report = accuracy::run_with_config(
+        &args(4, 300.0, 2),
+        &boresight_calibrator::CalibratorConfig {
+            estimator: boresight_calibrator::EstimatorKind::Weighted,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     check_report(&report, 4);
     let text = accuracy::render_text(&report);
     println!("{text}");
