@@ -8,33 +8,6 @@ use common::*;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-/// A deployment file for the scenario's radars, each on its own UDP port.
-fn deployment_for(scenario: &Scenario, base_port: u16) -> String {
-    let mut s = format!(
-        "[origin]\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n",
-        scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
-    );
-    for r in &scenario.radars {
-        let site = &r.site;
-        s += &format!(
-            "\n[[radar]]\nid = {}\nname = \"{}\"\nsac = 0\nsic = {}\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n\
-             sigma_range_m = {:?}\nsigma_azimuth_deg = {:?}\nscan_period_s = {:?}\nmax_range_m = {:?}\nsource = \"udp://127.0.0.1:{}\"\n",
-            site.id,
-            site.name,
-            site.id,
-            site.lat_deg,
-            site.lon_deg,
-            site.alt_m,
-            site.sigma_range_m,
-            site.sigma_azimuth_rad.to_degrees(),
-            site.scan_period_s,
-            site.max_range_m,
-            base_port + site.id,
-        );
-    }
-    s
-}
-
 #[test]
 fn udp_ingest_gives_the_shared_memory_estimates() {
     let dir = scratch("udp");
@@ -43,7 +16,7 @@ fn udp_ingest_gives_the_shared_memory_estimates() {
     let scenario_path = write(&dir, "s.toml", &text);
     let scenario = Scenario::from_toml_str(&text, "s.toml").unwrap();
     let base_port = 41_000 + (std::process::id() % 500) as u16 * 8;
-    let deploy = write(&dir, "deploy.toml", &deployment_for(&scenario, base_port));
+    let deploy = write(&dir, "deploy.toml", &udp_deployment(&scenario, base_port));
     let s = scenario_path.to_str().unwrap();
 
     // The shared-memory demo on the same scenario and seed.

@@ -14,21 +14,8 @@ extern "C" {
 
 /// The scenario's radars as live UDP feeds on loopback, CAT062 out to `output`.
 fn deployment_for(scenario: &Scenario, base_port: u16, output: &str) -> String {
-    let mut s = format!(
-        "[origin]\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n\n[output]\ncat062 = \"{output}\"\nsac = 25\nsic = 100\n",
-        scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
-    );
-    for r in &scenario.radars {
-        let site = &r.site;
-        s += &format!(
-            "\n[[radar]]\nid = {}\nname = \"{}\"\nsac = 0\nsic = {}\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n\
-             sigma_range_m = {:?}\nsigma_azimuth_deg = {:?}\nscan_period_s = {:?}\nmax_range_m = {:?}\nsource = \"udp://127.0.0.1:{}\"\n",
-            site.id, site.name, site.id, site.lat_deg, site.lon_deg, site.alt_m,
-            site.sigma_range_m, site.sigma_azimuth_rad.to_degrees(), site.scan_period_s,
-            site.max_range_m, base_port + site.id,
-        );
-    }
-    s
+    udp_deployment(scenario, base_port)
+        + &format!("\n[output]\ncat062 = \"{output}\"\nsac = 25\nsic = 100\n")
 }
 
 fn emitters(scenario: &Scenario, s: &str, base_port: u16) -> Vec<std::process::Child> {

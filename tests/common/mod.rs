@@ -165,3 +165,31 @@ pub fn json(stdout: &[u8]) -> serde_json::Value {
 extern "C" {
     fn kill(pid: i32, sig: i32) -> i32;
 }
+
+/// A deployment file (`[origin]` and every `[[radar]]`) for the scenario's radars, each
+/// reading live UDP on loopback at `base_port + id`.
+pub fn udp_deployment(scenario: &boresight_scenario::Scenario, base_port: u16) -> String {
+    let mut s = format!(
+        "[origin]\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n",
+        scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
+    );
+    for r in &scenario.radars {
+        let site = &r.site;
+        s += &format!(
+            "\n[[radar]]\nid = {}\nname = \"{}\"\nsac = 0\nsic = {}\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n\
+             sigma_range_m = {:?}\nsigma_azimuth_deg = {:?}\nscan_period_s = {:?}\nmax_range_m = {:?}\nsource = \"udp://127.0.0.1:{}\"\n",
+            site.id,
+            site.name,
+            site.id,
+            site.lat_deg,
+            site.lon_deg,
+            site.alt_m,
+            site.sigma_range_m,
+            site.sigma_azimuth_rad.to_degrees(),
+            site.scan_period_s,
+            site.max_range_m,
+            base_port + site.id,
+        );
+    }
+    s
+}
