@@ -327,11 +327,8 @@ impl JointCrlbAccumulator {
     }
 
     pub fn set_transponder_delay(&mut self, sigma_m: f64) {
-        self.transponder_delay_sigma_m = if sigma_m.is_finite() && sigma_m > 0.0 {
-            sigma_m
-        } else {
-            0.0
-        };
+        self.transponder_delay_sigma_m =
+            crate::estimator::aircraft_effect::transponder_delay_sigma_or_off(sigma_m);
     }
 
     /// True when the arrays match `radars` (a restored state is checked).

@@ -47,6 +47,15 @@ struct Aircraft {
     last_t_ns: i64,
 }
 
+/// A transponder-delay σ as configured: finite and positive, or 0 (the effect not modelled).
+pub fn transponder_delay_sigma_or_off(sigma_m: f64) -> f64 {
+    if sigma_m.is_finite() && sigma_m > 0.0 {
+        sigma_m
+    } else {
+        0.0
+    }
+}
+
 /// Every aircraft's random effect (module documentation).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct AircraftEffects {

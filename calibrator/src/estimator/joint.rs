@@ -861,11 +861,8 @@ impl JointEstimator {
 
     /// As [`Self::with_transponder_delay`], after a restore (applies to the samples to come).
     pub fn set_transponder_delay(&mut self, sigma_m: f64) {
-        self.transponder_delay_sigma_m = if sigma_m.is_finite() && sigma_m > 0.0 {
-            sigma_m
-        } else {
-            0.0
-        };
+        self.transponder_delay_sigma_m =
+            super::aircraft_effect::transponder_delay_sigma_or_off(sigma_m);
     }
 
     /// Aircraft whose transponder delay is currently modelled.
