@@ -41,7 +41,8 @@ impl Deleter for MissedScansDeleter {
 
 /// Deletion by the track score ([`crate::score`]): a tentative track when L ≤ T₁, a
 /// confirmed one when L ≤ L_max − Δ_drop, L counting each radar's missed scans as time
-/// passes (`timing(r)` = radar r's scan period and lag behind the clock, ns). The time is exact: the k-th miss needed, in the merged order of the radars' miss
+/// passes (for a confirmed track only those after its newest plot,
+/// [`TrackScore::due_below_after_newest_utc_ns`]) (`timing(r)` = radar r's scan period and lag behind the clock, ns). The time is exact: the k-th miss needed, in the merged order of the radars' miss
 /// times (`None` when the capped misses cannot get there; the tracker's
 /// [`MissedScansDeleter`] backstop then applies).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,12 +58,11 @@ impl ScoreDeleter {
         timing: impl Fn(usize) -> (i64, i64),
     ) -> Option<i64> {
         let th = &self.thresholds;
-        let threshold = if confirmed {
-            score.max_llr() - th.confirmed_drop
+        if confirmed {
+            score.due_below_after_newest_utc_ns(score.max_llr() - th.confirmed_drop, timing, th)
         } else {
-            th.delete_tentative
-        };
-        score.due_below_utc_ns(threshold, timing, th)
+            score.due_below_utc_ns(th.delete_tentative, timing, th)
+        }
     }
 }
 

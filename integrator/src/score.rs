@@ -194,6 +194,33 @@ impl TrackScore {
         timing: impl Fn(usize) -> (i64, i64),
         th: &ScoreThresholds,
     ) -> Option<i64> {
+        self.due_below(threshold, timing, th, false)
+    }
+
+    /// [`Self::due_below_utc_ns`] counting only the misses that fall after the track's newest
+    /// plot (of any radar): the rule for a confirmed track. The scans a radar missed while
+    /// other radars kept the track fed say that radar does not see it now (its beam, its
+    /// coverage, a residual error of its own), not that the aircraft is gone; they are counted
+    /// in L when that radar's next plot comes ([`Self::record_plot`]). Counting them at once
+    /// left a track fed by two of three radars, the third just silent, a budget of one miss:
+    /// on `scenarios/realistic.toml` such tracks were deleted 5 s after their last plot and
+    /// their aircraft came back as a second track.
+    pub fn due_below_after_newest_utc_ns(
+        &self,
+        threshold: f64,
+        timing: impl Fn(usize) -> (i64, i64),
+        th: &ScoreThresholds,
+    ) -> Option<i64> {
+        self.due_below(threshold, timing, th, true)
+    }
+
+    fn due_below(
+        &self,
+        threshold: f64,
+        timing: impl Fn(usize) -> (i64, i64),
+        th: &ScoreThresholds,
+        only_after_newest: bool,
+    ) -> Option<i64> {
         let newest = self
             .last_plot_utc_ns
             .iter()
@@ -223,10 +250,11 @@ impl TrackScore {
             }
             for k in 1..=i64::from(th.max_misses) {
                 // The k-th miss counts from last + (k + ½) T.
-                events.push(
-                    last.saturating_add(scan.saturating_mul(2 * k + 1) / 2)
-                        .saturating_add(lag.max(0)),
-                );
+                let due = last.saturating_add(scan.saturating_mul(2 * k + 1) / 2);
+                if only_after_newest && due <= newest {
+                    continue;
+                }
+                events.push(due.saturating_add(lag.max(0)));
             }
         }
         if events.len() < needed {
@@ -285,6 +313,29 @@ mod tests {
         // A second radar's plot: no misses of its own yet.
         s.record_plot(1, 13 * S, 5 * S, 10.0, &t);
         assert!((s.max_llr() - (2.0 * t.ln_miss + 15.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_confirmed_tracks_deletion_counts_only_the_misses_after_its_newest_plot() {
+        let t = th();
+        // Radars 0 and 1 feed the track every 4 s up to 20 s; radar 2 (5 s scan) gave its
+        // last plot at 6 s and has missed the scans of 13.5 and 18.5 s since.
+        let mut s = TrackScore::new(2, 6 * S);
+        for k in 0..=5 {
+            s.record_plot(0, k * 4 * S, 4 * S, 20.0, &t);
+            s.record_plot(1, k * 4 * S + S / 2, 4 * S, 20.0, &t);
+        }
+        let timing = |r: usize| (if r == 2 { 5 * S } else { 4 * S }, 0);
+        let drop4 = s.max_llr() + 4.0 * t.ln_miss + 1e-9;
+        // Counting radar 2's past misses at once: its third (23.5 s) and radar 0's first
+        // (26 s) would make four, 6 s after the newest plot (20.5 s).
+        assert_eq!(s.due_below_utc_ns(drop4, timing, &t), Some(26 * S));
+        // After the newest plot: radar 2's 23.5 s, radar 0's 26 s, radar 1's 26.5 s, radar
+        // 0's 30 s: four misses after 20.5 s.
+        assert_eq!(
+            s.due_below_after_newest_utc_ns(drop4, timing, &t),
+            Some(30 * S)
+        );
     }
 
     #[test]

@@ -331,8 +331,9 @@ fn a_squawk_change_does_not_break_the_track() {
 fn the_realistic_scenario_gives_about_one_track_per_aircraft() {
     // scenarios/realistic.toml with the registration known (fusion alone): a second track of
     // a tracked aircraft is dropped at confirmation, a track that lost its aircraft is taken
-    // over by the new one of its Mode S address, and a radar that stopped seeing a track no
-    // longer counts misses against it.
+    // over by the new one of its Mode S address, a radar that stopped seeing a track no
+    // longer counts misses against it, and a confirmed track's deletion counts only the misses
+    // after its newest plot.
     let s = scenario(REALISTIC, |_| {});
     let run = SimulatedRun::of(&s);
     let (out, st, _) = replay(&s, TrackerConfig::default(), &run.plots);
@@ -358,8 +359,9 @@ fn the_realistic_scenario_gives_about_one_track_per_aircraft() {
         st.duplicate_tracks_dropped > 0 && st.tracks_handed_over > 0,
         "{st:?}"
     );
-    // Measured 1.10 (66 tracks for 60 aircraft), split 0.05 %, completeness 99.8 %.
-    assert!(m.confirmed_tracks_per_aircraft <= 1.15, "{m:?}");
+    // Measured 1.033 (62 tracks for 60 aircraft: the non-cooperative aircraft 47's heightless
+    // plots break its track twice), split 0.04 %, completeness 99.8 %. Issue 13's goal: ≤ 1.05.
+    assert!(m.confirmed_tracks_per_aircraft <= 1.05, "{m:?}");
     assert!(
         m.split_rate <= 0.005 && m.false_merge_rate <= 0.005,
         "{m:?}"
