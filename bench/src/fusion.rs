@@ -111,7 +111,7 @@ pub struct TrackerResult {
     pub target_updates: u64,
 }
 
-/// The evaluator's metrics, and the two of the fusion goals it does not compute yet.
+/// The evaluator's metrics of one tracker.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct FusionFigures {
     pub false_merge_rate: f64,
@@ -425,92 +425,10 @@ fn run_stonesoup(
     parse_stonesoup_output(&output, &stream.plots)
 }
 
-/// The bench's own track-time figures, written before the evaluator had its
-/// `confirmed_tracks_per_aircraft` and `false_track_time_*` (open: one of the two should serve
-/// both; they differ in where a life is cut and in the aircraft counted): confirmed tracks per
-/// aircraft, and the confirmed track-time matched to no aircraft. A track's confirmed life
-/// runs from its first `Confirmed` update to its `Deleted` one, cut at `stream_end_utc_ns`
-/// (the newest plot: a track still shown when the plots end is shown until then, whether
-/// its tracker deletes it later or never); it is matched at t when it holds a plot of some
-/// aircraft with time in (t − W, t], as the evaluator's "shows" (integrator/src/evaluate.rs).
-/// Returns (tracks per aircraft, confirmed track-time ns, false track-time ns).
-pub fn track_time_figures(
-    targets: &[Target],
-    aircraft: usize,
-    scan_window_ns: i64,
-    stream_end_utc_ns: i64,
-) -> (f64, i128, i128) {
-    let mut by_track: BTreeMap<u64, Vec<&Target>> = BTreeMap::new();
-    for t in targets.iter().filter(|t| t.validate().is_ok()) {
-        by_track.entry(t.track_id).or_default().push(t);
-    }
-    let (mut confirmed, mut life_ns, mut false_ns) = (0u64, 0i128, 0i128);
-    for updates in by_track.values() {
-        let Some(from) = updates
-            .iter()
-            .find(|t| t.status() == Some(TargetStatus::Confirmed))
-            .map(|t| t.time_utc_ns)
-        else {
-            continue;
-        };
-        confirmed += 1;
-        let end = updates
-            .iter()
-            .find(|t| t.status() == Some(TargetStatus::Deleted))
-            .map_or(stream_end_utc_ns, |t| t.time_utc_ns.min(stream_end_utc_ns))
-            .max(from);
-        let mut matched: Vec<(i64, i64)> = updates
-            .iter()
-            .filter(|t| t.status() != Some(TargetStatus::Deleted) && t.newest_plot_truth_id != 0)
-            .map(|t| {
-                (
-                    t.time_utc_ns.max(from),
-                    t.time_utc_ns.saturating_add(scan_window_ns).min(end),
-                )
-            })
-            .filter(|(lo, hi)| lo < hi)
-            .collect();
-        matched.sort_unstable();
-        let mut covered = 0i128;
-        let mut cur: Option<(i64, i64)> = None;
-        for (lo, hi) in matched {
-            match &mut cur {
-                Some((_, h)) if lo <= *h => *h = (*h).max(hi),
-                _ => {
-                    if let Some((a, b)) = cur {
-                        covered += i128::from(b) - i128::from(a);
-                    }
-                    cur = Some((lo, hi));
-                }
-            }
-        }
-        if let Some((a, b)) = cur {
-            covered += i128::from(b) - i128::from(a);
-        }
-        let life = i128::from(end) - i128::from(from);
-        life_ns += life;
-        false_ns += life - covered;
-    }
-    let per_aircraft = if aircraft == 0 {
-        0.0
-    } else {
-        confirmed as f64 / aircraft as f64
-    };
-    (per_aircraft, life_ns, false_ns)
-}
-
-fn figures(
-    m: &FusionMetrics,
-    targets: &[Target],
-    scorer: &Scorer<'_>,
-    stream_end_utc_ns: i64,
-) -> FusionFigures {
-    let (tracks_per_aircraft, life_ns, false_ns) = track_time_figures(
-        targets,
-        scorer.aircraft_observed,
-        scorer.scan_window_ns,
-        stream_end_utc_ns,
-    );
+/// The bench's figures: the evaluator's (`integrator/src/evaluate.rs`, its definitions of
+/// confirmed track-time, false track-time and tracks per aircraft; the bench had kept a copy
+/// of its own that cut a track's life at the newest plot instead).
+fn figures(m: &FusionMetrics) -> FusionFigures {
     FusionFigures {
         false_merge_rate: m.false_merge_rate,
         split_rate: m.split_rate,
@@ -521,14 +439,10 @@ fn figures(
         merged_updates: m.merged_updates,
         aircraft_time_s: m.aircraft_time_s,
         split_time_s: m.split_time_s,
-        tracks_per_aircraft,
-        false_track_time_fraction: if life_ns == 0 {
-            0.0
-        } else {
-            false_ns as f64 / life_ns as f64
-        },
-        confirmed_track_time_s: life_ns as f64 * 1e-9,
-        false_track_time_s: false_ns as f64 * 1e-9,
+        tracks_per_aircraft: m.confirmed_tracks_per_aircraft,
+        false_track_time_fraction: m.false_track_time_fraction,
+        confirmed_track_time_s: m.confirmed_track_time_s,
+        false_track_time_s: m.false_track_time_s,
     }
 }
 
@@ -590,13 +504,12 @@ pub fn run(
         );
     }
 
-    let end_ns = fed.last().map_or(0, |&i| stream.plots[i].measured_utc_ns);
     let b_metrics = (scorer.metrics)(&b_targets)?;
     let s_metrics = (scorer.metrics)(&s_targets)?;
     let per_s = |n: u64, wall: f64| if wall > 0.0 { n as f64 / wall } else { 0.0 };
     let boresight = TrackerResult {
         name: "boresight".into(),
-        metrics: figures(&b_metrics, &b_targets, scorer, end_ns),
+        metrics: figures(&b_metrics),
         plots: fed.len() as u64,
         loop_wall_s: b_wall,
         plots_per_s: per_s(fed.len() as u64, b_wall),
@@ -604,7 +517,7 @@ pub fn run(
     };
     let stonesoup = TrackerResult {
         name: "stonesoup_gnn".into(),
-        metrics: figures(&s_metrics, &s_targets, scorer, end_ns),
+        metrics: figures(&s_metrics),
         plots: s_plots,
         loop_wall_s: s_wall,
         plots_per_s: per_s(s_plots, s_wall),

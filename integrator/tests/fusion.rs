@@ -133,9 +133,12 @@ fn m9_uncorrected_tight_gate_breaks_aircraft_into_several_tracks() {
     assert_eq!(st.plots_uncorrected, st.plots_received);
     // The biases make one aircraft several tracks: one radar's plots miss the track's tight
     // gate and start a second track, which is dropped at confirmation as a duplicate (so no
-    // split is shown) or breaks the track; either way the position is far off.
+    // split is shown: that radar's plots are lost to the picture) or breaks the track; either
+    // way the position is far off. (Measured 8 vs 6 since a confirmed track's deletion counts
+    // only the misses after its newest plot: a track fed by one radar outlives the other's
+    // silence; 12 vs 6 before.)
     assert!(
-        m.confirmed_tracks >= 2 * c.confirmed_tracks,
+        m.confirmed_tracks > c.confirmed_tracks,
         "{} vs {} tracks",
         m.confirmed_tracks,
         c.confirmed_tracks

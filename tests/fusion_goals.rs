@@ -1,0 +1,128 @@
+//! Issue 13's fusion goals, and issue 12's, through the whole pipeline: the real binary's
+//! `demo` (a publisher per radar, the calibrator with its joint estimator, the integrator,
+//! real processes and shared memory under this test's own prefix) on `scenarios/realistic.toml`,
+//! and on the same scenario without false plots and without any impairment, for the RMSE
+//! goals' references. The figures are the demo's own `fusion.corrected_tight_gate` block
+//! (the evaluator of `src/evaluation.rs`: truth and position only, never the codes).
+//!
+//! The runs are shortened to `DURATION_S` of the scenario's 15 minutes so the test takes
+//! a few minutes on two cores; the full-length figures are in docs/accuracy.md.
+
+mod common;
+use common::*;
+use std::time::Duration;
+
+const REALISTIC: &str = include_str!("../scenarios/realistic.toml");
+/// Simulated seconds of each run (the calibrator converges within the first minute).
+const DURATION_S: f64 = 300.0;
+
+/// `scenarios/realistic.toml` shortened to `DURATION_S`, with each `key = value` line of
+/// `edits` given the new value (every radar's, for a radar key).
+fn variant(edits: &[(&str, &str)]) -> String {
+    let mut out = String::new();
+    for line in REALISTIC.lines() {
+        let key = line.split('=').next().unwrap_or("").trim();
+        let edited = if key == "duration_s" {
+            Some(format!("duration_s = {DURATION_S:.1}"))
+        } else {
+            edits
+                .iter()
+                .find(|(k, _)| *k == key && !line.trim_start().starts_with('#'))
+                .map(|(k, v)| format!("{k} = {v}"))
+        };
+        out.push_str(edited.as_deref().unwrap_or(line));
+        out.push('\n');
+    }
+    out
+}
+
+/// The demo's `fusion.corrected_tight_gate` block of one scenario text.
+fn demo_fusion(name: &str, text: &str) -> serde_json::Value {
+    let dir = scratch(name);
+    let pfx = prefix(name);
+    let scenario = write(&dir, "s.toml", text);
+    let out = run(
+        &[
+            "demo",
+            "--scenario",
+            scenario.to_str().expect("utf-8 path"),
+            "--json",
+            "--quiet",
+            "--prefix",
+            &pfx,
+            "--timeout-s",
+            "900",
+        ],
+        Duration::from_secs(960),
+    );
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(
+        out.status.success(),
+        "{name}: demo failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(leftovers.is_empty(), "{name}: left behind {leftovers:?}");
+    let r = json(&out.stdout);
+    assert_eq!(r["plots"]["lost"].as_u64(), Some(0), "{name}: {}", r["plots"]);
+    let f = r["fusion"]["corrected_tight_gate"].clone();
+    eprintln!("{name}: {f}");
+    f
+}
+
+fn num(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+#[test]
+fn the_demo_on_the_realistic_scenario_meets_the_fusion_goals() {
+    let realistic = demo_fusion("fg_realistic", &variant(&[]));
+    let no_false = demo_fusion(
+        "fg_no_false",
+        &variant(&[("false_plots_per_scan", "0.0")]),
+    );
+    // Issue 12's reference: the azimuth biases (what registration is for) and nothing else.
+    let clean = demo_fusion(
+        "fg_clean",
+        &variant(&[
+            ("false_plots_per_scan", "0.0"),
+            ("primary_only_fraction", "0.0"),
+            ("duplicate_fraction", "0.0"),
+            ("range_bias_m", "0.0"),
+            ("range_gain_ppm", "0.0"),
+            ("time_bias_s", "0.0"),
+            ("mode_s_fraction", "1.0"),
+            ("non_cooperative_fraction", "0.0"),
+            ("transponder_delay_sigma_m", "0.0"),
+            ("isa_deviation_k", "0.0"),
+            ("geoid_height_m", "0.0"),
+        ]),
+    );
+    let m = &realistic;
+    // Issue 13.
+    assert!(num(m, "confirmed_tracks_per_aircraft") <= 1.05, "{m}");
+    assert!(num(m, "false_track_time_fraction") <= 0.005, "{m}");
+    assert!(num(m, "completeness") >= 0.97, "{m}");
+    assert!(num(m, "false_merge_rate") <= 0.005, "{m}");
+    assert!(num(m, "split_rate") <= 0.005, "{m}");
+    assert!(
+        num(m, "rmse_m") <= 1.15 * num(&no_false, "rmse_m"),
+        "RMSE {} m against {} m without false plots",
+        num(m, "rmse_m"),
+        num(&no_false, "rmse_m")
+    );
+    // Issue 12: split and false merge (above), RMSE within 15 % of no impairments.
+    assert!(
+        num(m, "rmse_m") <= 1.15 * num(&clean, "rmse_m"),
+        "RMSE {} m against {} m without impairments",
+        num(m, "rmse_m"),
+        num(&clean, "rmse_m")
+    );
+    // The references are runs of the same pipeline, not empty ones.
+    for (name, r) in [("no false plots", &no_false), ("clean", &clean)] {
+        assert!(num(r, "completeness") >= 0.97, "{name}: {r}");
+        assert!(num(r, "rmse_m") > 0.0, "{name}: {r}");
+    }
+}
