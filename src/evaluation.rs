@@ -67,15 +67,7 @@ impl TruthEvaluator {
     ) -> anyhow::Result<Vec<Target>> {
         let mut tracker = Tracker::new(scenario.sites(), scenario.origin, config)?;
         let table = CorrectionTable::new(RadarSet::new(scenario.radar_ids()));
-        let mut check = boresight_wire::PlotCheck::new(tracker.radars().clone());
-        let mut out = Vec::new();
-        for p in self.run.plots.iter().filter(|p| check.check(p).is_ok()) {
-            out.extend(tracker.process_batch(std::slice::from_ref(p), &table));
-        }
-        if let Some(clock) = tracker.clock_utc_ns() {
-            out.extend(tracker.advance_to(clock + 3_600_000_000_000));
-        }
-        Ok(out)
+        Ok(boresight_integrator::replay(&mut tracker, &self.run.plots, &table).targets)
     }
 }
 

@@ -64,7 +64,12 @@ fn demo_fusion(name: &str, text: &str) -> serde_json::Value {
     );
     assert!(leftovers.is_empty(), "{name}: left behind {leftovers:?}");
     let r = json(&out.stdout);
-    assert_eq!(r["plots"]["lost"].as_u64(), Some(0), "{name}: {}", r["plots"]);
+    assert_eq!(
+        r["plots"]["lost"].as_u64(),
+        Some(0),
+        "{name}: {}",
+        r["plots"]
+    );
     let f = r["fusion"]["corrected_tight_gate"].clone();
     eprintln!("{name}: {f}");
     f
@@ -79,10 +84,7 @@ fn num(v: &serde_json::Value, key: &str) -> f64 {
 #[test]
 fn the_demo_on_the_realistic_scenario_meets_the_fusion_goals() {
     let realistic = demo_fusion("fg_realistic", &variant(&[]));
-    let no_false = demo_fusion(
-        "fg_no_false",
-        &variant(&[("false_plots_per_scan", "0.0")]),
-    );
+    let no_false = demo_fusion("fg_no_false", &variant(&[("false_plots_per_scan", "0.0")]));
     // Issue 12's reference: the azimuth biases (what registration is for) and nothing else.
     let clean = demo_fusion(
         "fg_clean",

@@ -17,8 +17,7 @@ use boresight_integrator::{
 use boresight_integrator::{InitiationConfig, Tracker};
 use boresight_scenario::Scenario;
 use boresight_simulator::SimulatedRun;
-use boresight_wire::{Correction, PlotCheck, RadarSet};
-use std::time::Instant;
+use boresight_wire::{Correction, RadarSet};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -50,7 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let run = SimulatedRun::of(&scenario);
     let radars = RadarSet::new(scenario.radar_ids());
-    let mut table = CorrectionTable::new(radars.clone());
+    let mut table = CorrectionTable::new(radars);
     let mut config = if flag("--uncorrected") {
         TrackerConfig::uncorrected_tight_gate()
     } else {
@@ -109,22 +108,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let mut tracker = Tracker::new(scenario.sites(), scenario.origin, config)?;
-    let mut check = PlotCheck::new(radars);
-    let plots: Vec<_> = run
-        .plots
-        .iter()
-        .filter(|p| check.check(p).is_ok())
-        .copied()
-        .collect();
-    let mut targets = Vec::new();
-    let t0 = Instant::now();
-    for p in &plots {
-        targets.extend(tracker.process_batch(std::slice::from_ref(p), &table));
-    }
-    let wall = t0.elapsed().as_secs_f64();
-    if let Some(clock) = tracker.clock_utc_ns() {
-        targets.extend(tracker.advance_to(clock + 3_600_000_000_000));
-    }
+    let replayed = boresight_integrator::replay(&mut tracker, &run.plots, &table);
+    let targets = replayed.targets;
+    let wall = replayed.process_wall_s;
+    let plots_fed = replayed.plots_fed as usize;
     let longest = scenario
         .radars
         .iter()
@@ -173,7 +160,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let s = tracker.stats();
     println!(
         "{{\"scenario\":{path:?},\"plots\":{},\"aircraft\":{},\"confirmed_tracks\":{},\"tracks_per_aircraft\":{:.3},\"false_track_time_fraction\":{:.5},\"false_tracks\":{},\"false_tracks_per_hour\":{:.2},\"track_breaks\":{},\"completeness\":{:.4},\"false_merge_rate\":{:.5},\"split_rate\":{:.5},\"rmse_m\":{:.1},\"tracks_initiated\":{},\"plots_rejected\":{},\"ns_per_plot\":{:.0}}}",
-        plots.len(),
+        plots_fed,
         intervals.len(),
         m.confirmed_tracks,
         m.confirmed_tracks_per_aircraft,
@@ -187,7 +174,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         m.rmse_m,
         s.tracks_initiated,
         s.rejected_total(),
-        wall * 1e9 / plots.len().max(1) as f64,
+        wall * 1e9 / plots_fed.max(1) as f64,
     );
     Ok(())
 }

@@ -57,6 +57,7 @@ pub mod initiator;
 pub mod measurement;
 pub mod predictor;
 pub mod prefilter;
+pub mod replay;
 pub mod role;
 pub mod score;
 pub mod spatial_index;
@@ -71,6 +72,7 @@ pub use config::{
 };
 pub use corrector::{CorrectionTable, CorrectionTableError, CorrectionTableStats};
 pub use evaluate::{evaluate, EvaluateError, EvaluationConfig, FusionMetrics, TruthInterval};
+pub use replay::{replay, Replay};
 pub use tracker::{Rejection, Tracker, TrackerStats};
 pub use types::{GaussianState, ImmState, Measurement, PlotOrigin, MODES};
 // The role's modules at their old paths (`boresight_integrator::run::…`, `::cat062_out::…`).

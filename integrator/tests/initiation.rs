@@ -59,15 +59,8 @@ fn replay(
 ) -> (Vec<Target>, TrackerStats, PlotCheck) {
     let table = true_corrections(s);
     let mut tracker = Tracker::new(s.sites(), s.origin, config).expect("tracker");
-    let mut check = PlotCheck::new(tracker.radars().clone());
-    let mut out = Vec::new();
-    for p in plots {
-        out.extend(tracker.process_batch(&check.accept(std::slice::from_ref(p)), &table));
-    }
-    if let Some(c) = tracker.clock_utc_ns() {
-        out.extend(tracker.advance_to(c + 3600 * S));
-    }
-    (out, *tracker.stats(), check)
+    let r = boresight_integrator::replay(&mut tracker, plots, &table);
+    (r.targets, *tracker.stats(), r.check)
 }
 
 fn is_false(p: &Plot) -> bool {
