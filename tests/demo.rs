@@ -458,3 +458,244 @@ fn dense_pairs_fuse_without_merges_once_corrected() {
     assert_eq!(r["plots"]["lost"].as_u64(), Some(0));
     check_fusion_goals(&r);
 }
+
+/// The default scenario shortened, with range offsets, range gains and clock offsets on the
+/// radars (scenarios/realistic.toml's values): (range_bias_m, range_gain_ppm, time_bias_s).
+const IMPAIRMENTS: [(f64, f64, f64); 3] =
+    [(60.0, 40.0, 0.25), (-45.0, -25.0, 0.0), (30.0, 15.0, -0.15)];
+
+fn impaired_scenario(duration_s: f64, aircraft: u32) -> String {
+    let mut text = short_scenario(duration_s, aircraft, 0.0);
+    for (bias, gain, time) in IMPAIRMENTS {
+        text = text.replacen(
+            "range_bias_m = 0.0\n",
+            &format!(
+                "range_bias_m = {bias:?}\nrange_gain_ppm = {gain:?}\ntime_bias_s = {time:?}\n"
+            ),
+            1,
+        );
+    }
+    assert!(!text.contains("range_bias_m = 0.0"), "every radar impaired");
+    text
+}
+
+/// Every key a radar entry of the demo and run reports has for the joint estimator.
+const RADAR_KEYS: [&str; 13] = [
+    "estimated_azimuth_bias_deg",
+    "estimated_sigma_deg",
+    "crlb_sigma_deg",
+    "estimated_range_bias_m",
+    "estimated_range_sigma_m",
+    "estimated_range_gain_ppm",
+    "estimated_range_gain_sigma_ppm",
+    "estimated_time_bias_s",
+    "estimated_time_sigma_s",
+    "crlb_range_sigma_m",
+    "crlb_range_gain_sigma_ppm",
+    "crlb_time_sigma_s",
+    "state",
+];
+
+/// One radar entry's joint parameters against what was injected (time offsets relative to
+/// their mean over the radars, as the estimator reports them): every key there, every value
+/// finite, σ and bound positive, the σ not below the bound by more than the estimate of it
+/// can wander (half), and the estimate within 5 reported σ of the truth.
+fn check_joint_entry(radar: &serde_json::Value, injected: (f64, f64, f64, f64), mean_time_s: f64) {
+    for key in RADAR_KEYS {
+        assert!(radar.get(key).is_some(), "{key} missing in {radar}");
+    }
+    let state = radar["state"].as_str().expect("state");
+    assert!(
+        ["warming_up", "converged", "model_mismatch"].contains(&state),
+        "{state}: {radar}"
+    );
+    assert_eq!(radar["estimator"], "joint");
+    let (az, range, gain, time) = injected;
+    for (value, sigma, bound, truth) in [
+        (
+            "estimated_azimuth_bias_deg",
+            "estimated_sigma_deg",
+            "crlb_sigma_deg",
+            az,
+        ),
+        (
+            "estimated_range_bias_m",
+            "estimated_range_sigma_m",
+            "crlb_range_sigma_m",
+            range,
+        ),
+        (
+            "estimated_range_gain_ppm",
+            "estimated_range_gain_sigma_ppm",
+            "crlb_range_gain_sigma_ppm",
+            gain,
+        ),
+        (
+            "estimated_time_bias_s",
+            "estimated_time_sigma_s",
+            "crlb_time_sigma_s",
+            time - mean_time_s,
+        ),
+    ] {
+        let get = |k: &str| {
+            radar[k]
+                .as_f64()
+                .filter(|v| v.is_finite())
+                .unwrap_or_else(|| panic!("{k} is not a number in {radar}"))
+        };
+        let (v, s, b) = (get(value), get(sigma), get(bound));
+        assert!(s > 0.0 && b > 0.0, "{sigma} {s}, {bound} {b}: {radar}");
+        assert!(
+            s >= 0.5 * b,
+            "{sigma} {s} below half the bound {b}: {radar}"
+        );
+        assert!(
+            (v - truth).abs() <= 5.0 * s,
+            "{value} {v} vs injected {truth}: {:.1} σ off; {radar}",
+            (v - truth) / s
+        );
+    }
+}
+
+#[test]
+fn demo_and_run_report_every_joint_parameter_with_sane_values() {
+    let dir = scratch("joint-keys");
+    let text = impaired_scenario(240.0, 25);
+    let scenario_path = write(&dir, "s.toml", &text);
+    let scenario = boresight_scenario::Scenario::from_toml_str(&text, "s.toml").expect("scenario");
+    let mean_time_s = IMPAIRMENTS.iter().map(|i| i.2).sum::<f64>() / 3.0;
+
+    // The demo: the estimates and the injected values.
+    let pfx = prefix("jointkeys_demo");
+    let out = run(
+        &[
+            "demo",
+            "--scenario",
+            scenario_path.to_str().unwrap(),
+            "--json",
+            "--prefix",
+            &pfx,
+        ],
+        Duration::from_secs(180),
+    );
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(
+        out.status.success(),
+        "demo failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    let demo = json(&out.stdout);
+    let radars = demo["radars"].as_array().expect("radars");
+    assert_eq!(radars.len(), 3);
+    for (radar, (spec, (bias, gain, time))) in
+        radars.iter().zip(scenario.radars.iter().zip(IMPAIRMENTS))
+    {
+        assert_eq!(radar["id"].as_u64(), Some(u64::from(spec.site.id)));
+        assert_eq!(
+            radar["injected_azimuth_bias_deg"].as_f64(),
+            Some(spec.azimuth_bias_deg)
+        );
+        assert_eq!(
+            radar["injected_range_bias_m"].as_f64(),
+            Some(bias),
+            "{radar}"
+        );
+        assert_eq!(
+            radar["injected_range_gain_ppm"].as_f64(),
+            Some(gain),
+            "{radar}"
+        );
+        assert_eq!(
+            radar["injected_time_bias_s"].as_f64(),
+            Some(time),
+            "{radar}"
+        );
+        check_joint_entry(
+            radar,
+            (spec.azimuth_bias_deg, bias, gain, time),
+            mean_time_s,
+        );
+    }
+
+    // The same radars recorded as CAT048 files, through `boresight run`.
+    let mut deployment = format!(
+        "[origin]\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n\n[recording]\ndate = \"2026-06-01\"\n",
+        scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m
+    );
+    for r in &scenario.radars {
+        let site = &r.site;
+        let batches =
+            boresight_publisher::run::simulated_batches(&scenario, site.id).expect("plots");
+        let plots: Vec<_> = batches.iter().flat_map(|b| b.plots.clone()).collect();
+        let mut file = Vec::new();
+        for chunk in plots.chunks(8) {
+            let records: Vec<_> = chunk
+                .iter()
+                .filter_map(|p| {
+                    boresight_asterix::mapping::cat048_from_plot(p, 0, site.id as u8).ok()
+                })
+                .collect();
+            file.extend(
+                boresight_asterix::Block::Cat048(records)
+                    .encode()
+                    .expect("encodes"),
+            );
+        }
+        let path = write(&dir, &format!("r{}.ast", site.id), "");
+        std::fs::write(&path, &file).expect("recording");
+        deployment += &format!(
+            "\n[[radar]]\nid = {}\nname = \"{}\"\nsac = 0\nsic = {}\nlat_deg = {:?}\nlon_deg = {:?}\nalt_m = {:?}\n\
+             sigma_range_m = {:?}\nsigma_azimuth_deg = {:?}\nscan_period_s = {:?}\nmax_range_m = {:?}\nsource = \"file:{}\"\n",
+            site.id,
+            site.name,
+            site.id,
+            site.lat_deg,
+            site.lon_deg,
+            site.alt_m,
+            site.sigma_range_m,
+            site.sigma_azimuth_rad.to_degrees(),
+            site.scan_period_s,
+            site.max_range_m,
+            path.display(),
+        );
+    }
+    let deploy = write(&dir, "deploy.toml", &deployment);
+    let pfx = prefix("jointkeys_run");
+    let out = run(
+        &[
+            "run",
+            "--config",
+            deploy.to_str().unwrap(),
+            "--json",
+            "--quiet",
+            "--prefix",
+            &pfx,
+        ],
+        Duration::from_secs(180),
+    );
+    let leftovers = shm_leftovers(&pfx);
+    sweep(&pfx);
+    assert!(
+        out.status.success(),
+        "run failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    let live = json(&out.stdout);
+    let radars = live["radars"].as_array().expect("radars");
+    assert_eq!(radars.len(), 3);
+    for (radar, (spec, (bias, gain, time))) in
+        radars.iter().zip(scenario.radars.iter().zip(IMPAIRMENTS))
+    {
+        assert_eq!(radar["id"].as_u64(), Some(u64::from(spec.site.id)));
+        // No truth in a run: nothing injected is claimed.
+        assert!(radar.get("injected_range_bias_m").is_none(), "{radar}");
+        check_joint_entry(
+            radar,
+            (spec.azimuth_bias_deg, bias, gain, time),
+            mean_time_s,
+        );
+    }
+}

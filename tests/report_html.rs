@@ -25,7 +25,19 @@ fn figures(html: &str) -> Vec<(String, String)> {
 fn demo_writes_a_self_contained_report_with_every_figure() {
     let dir = scratch("report-html");
     let pfx = prefix("reporthtml");
-    let scenario = write(&dir, "s.toml", &short_scenario(180.0, 20, 0.0));
+    // With range offsets, gains and clock offsets (scenarios/realistic.toml's) for the joint
+    // estimator's figures.
+    let mut text = short_scenario(180.0, 20, 0.0);
+    for (bias, gain, time) in [(60.0, 40.0, 0.25), (-45.0, -25.0, 0.0), (30.0, 15.0, -0.15)] {
+        text = text.replacen(
+            "range_bias_m = 0.0\n",
+            &format!(
+                "range_bias_m = {bias:?}\nrange_gain_ppm = {gain:?}\ntime_bias_s = {time:?}\n"
+            ),
+            1,
+        );
+    }
+    let scenario = write(&dir, "s.toml", &text);
     let report_dir = dir.join("report");
     let out = run(
         &[
@@ -62,6 +74,13 @@ fn demo_writes_a_self_contained_report_with_every_figure() {
         "sample-map",
     ] {
         assert!(ids.contains(&id), "no figure {id}; have {ids:?}");
+    }
+    // Every parameter of the joint estimator (the default), per radar.
+    for radar in 1..=3 {
+        for p in ["azimuth_bias", "range_offset", "range_gain", "time_offset"] {
+            let id = format!("parameter-{p}-radar-{radar}");
+            assert!(ids.contains(&id.as_str()), "no figure {id}; have {ids:?}");
+        }
     }
     for (id, svg) in &figs {
         assert!(svg.contains("xmlns=\"http://www.w3.org/2000/svg\""), "{id}");
@@ -106,5 +125,46 @@ fn demo_writes_a_self_contained_report_with_every_figure() {
         .as_array()
         .is_some_and(|p| p.len() >= 10));
     assert_eq!(json["figures"]["fused"].as_array().map(Vec::len), Some(3));
+    // The parameters' series: a point per publication, the truth the demo injected (the time
+    // offsets relative to their mean over the radars), and estimates with σ and bound.
+    let series = json["figures"]["parameters"]
+        .as_array()
+        .expect("parameters");
+    assert_eq!(series.len(), 12);
+    let radars = json["radars"].as_array().expect("radars");
+    let mean_time_s = radars
+        .iter()
+        .map(|r| r["injected_time_bias_s"].as_f64().expect("injected time"))
+        .sum::<f64>()
+        / 3.0;
+    for s in series {
+        let radar = radars
+            .iter()
+            .find(|r| r["id"] == s["id"])
+            .expect("the series' radar");
+        let injected = match s["parameter"].as_str().expect("parameter") {
+            "azimuth_bias" => radar["injected_azimuth_bias_deg"].as_f64(),
+            "range_offset" => radar["injected_range_bias_m"].as_f64(),
+            "range_gain" => radar["injected_range_gain_ppm"].as_f64(),
+            "time_offset" => radar["injected_time_bias_s"]
+                .as_f64()
+                .map(|t| t - mean_time_s),
+            other => panic!("parameter {other}"),
+        }
+        .expect("injected value");
+        let truth = s["truth"].as_f64().expect("truth");
+        assert!((truth - injected).abs() < 1e-12, "{s}");
+        let points = s["points"].as_array().expect("points");
+        assert_eq!(points.len(), history.len(), "{}", s["parameter"]);
+        let known = points
+            .iter()
+            .filter(|p| {
+                p["estimate"].as_f64().is_some_and(f64::is_finite)
+                    && p["sigma"].as_f64().is_some_and(|v| v > 0.0)
+                    && p["crlb_sigma"].as_f64().is_some_and(|v| v > 0.0)
+            })
+            .count();
+        assert!(known >= 5, "{known} publications with a value: {s}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

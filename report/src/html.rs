@@ -12,6 +12,7 @@ const CSS: &str = r#"
 body { margin: 0; padding: 24px 32px 48px; font: 15px/1.45 "DejaVu Sans", "Liberation Sans", Arial, sans-serif; color: var(--ink); background: var(--bg); max-width: 1420px; }
 h1 { font-size: 26px; margin: 0 0 4px; }
 h2 { font-size: 20px; margin: 36px 0 6px; padding-top: 12px; border-top: 2px solid var(--rule); }
+h3 { font-size: 17px; margin: 26px 0 4px; }
 p.lead { color: var(--muted); margin: 0 0 10px; max-width: 1100px; }
 .facts { display: flex; flex-wrap: wrap; gap: 8px 28px; margin: 10px 0 6px; padding: 10px 14px; background: var(--band); border-radius: 6px; }
 .facts div { white-space: nowrap; }
@@ -115,7 +116,7 @@ pub fn page(data: &ReportData, d: &Derived, figures: &[Figure]) -> String {
         escape(&title)
     );
     let _ = write!(out, "<header><h1>{}</h1>", escape(&title));
-    out.push_str("<p class=\"lead\">Radar azimuth alignment errors estimated by range intersection (method rules M1–M6), removed from the plots (M7), and the fusion of the corrected plots with a tight gate compared with the uncorrected baselines (M9).</p>");
+    out.push_str("<p class=\"lead\">Radar alignment errors (the azimuth bias and, with the joint estimator, the range offset and gain and the time-stamp offset) estimated by range intersection (method rules M1–M6), removed from the plots (M7), and the fusion of the corrected plots with a tight gate compared with the uncorrected baselines (M9).</p>");
     out.push_str("<div class=\"facts\">");
     let fact = |out: &mut String, k: &str, v: String| {
         let _ = write!(out, "<div>{}: <b>{}</b></div>", escape(k), escape(&v));
@@ -193,6 +194,24 @@ pub fn page(data: &ReportData, d: &Derived, figures: &[Figure]) -> String {
         }
         out.push_str("</div>");
     }
+    if !d.parameters.is_empty() {
+        out.push_str("<h3 id=\"parameters\">Every parameter of the joint estimator</h3>");
+        out.push_str("<p class=\"lead\">Per radar, every parameter the joint estimator estimated (azimuth bias, range offset, range gain, time-stamp offset; bias convention measured − true): the published estimate at every publication with its ±σ band, and the dashed lines the injected value (in a simulation; otherwise the estimate) ± the Cramér–Rao σ of the joint model for the samples used. The time offsets are relative to their mean over the radars, which no geometry observes (it needs an absolute time reference), and are compared with the injected offsets minus their mean. Red dots along the top mark the publications at which the radar's state was model_mismatch: the residuals' windowed χ² rejects the model and the σ is inflated to what they show, so it is then wider than the bound.</p>");
+        for r in &d.radars {
+            let own: Vec<&Figure> = crate::series::Parameter::ALL
+                .iter()
+                .filter_map(|&p| by_id(&crate::figures::parameters::figure_id(p, r.id)))
+                .collect();
+            if own.is_empty() {
+                continue;
+            }
+            out.push_str("<div class=\"row\">");
+            for f in own {
+                figure(&mut out, f);
+            }
+            out.push_str("</div>");
+        }
+    }
     out.push_str("</section>\n");
 
     out.push_str("<section id=\"air\"><h2>2 Does the air picture close up once the corrections are applied?</h2>");
@@ -218,6 +237,7 @@ pub fn page(data: &ReportData, d: &Derived, figures: &[Figure]) -> String {
 
     out.push_str("<section id=\"numbers\"><h2>5 The numbers</h2>");
     tables::estimates(&mut out, &radars, d.simulated);
+    tables::joint_parameters(&mut out, &radars, d.simulated);
     tables::fusion(&mut out, report.fusion());
     tables::latency(&mut out, report.latency_us(), scenario.map(|s| s.speed));
     tables::plots(&mut out, plots, &radars, d.plots_unplaced);

@@ -7,6 +7,10 @@
 //!   bands, the Cramér–Rao σ as a band around the injected value (in a simulation; around the
 //!   weighted estimate otherwise) and the injected value; beside it, the σs against time on a
 //!   log scale ([`figures::bias`]);
+//! - per radar and per parameter the joint estimator estimated (azimuth bias, range offset,
+//!   range gain, time-stamp offset), the published estimate against time with its ±σ band,
+//!   the Cramér–Rao σ around the injected value (around the estimate without truth), the
+//!   injected value and the publications in `model_mismatch` ([`figures::parameters`]);
 //! - the air picture of the busiest area before and after correction, each radar's plots in its
 //!   own colour around the true tracks, as the method's figures 7 and 8 show it (M9), with a
 //!   zoom on one aircraft ([`figures::air_picture`]);
@@ -224,6 +228,7 @@ pub fn render(data: &ReportData) -> Result<Rendered, ReportError> {
     let derived = series::Derived::build(data)?;
     let mut figures = Vec::new();
     figures.extend(figures::bias::figures(data, &derived)?);
+    figures.extend(figures::parameters::figures(&derived)?);
     if let Some(air) = &derived.air_picture {
         figures.push(figures::air_picture::figure(data, air)?);
     }

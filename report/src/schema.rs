@@ -292,6 +292,11 @@ pub struct RadarLine<'a> {
     pub name: &'a str,
     /// In a simulation.
     pub injected_azimuth_bias_deg: Option<f64>,
+    /// In a simulation: the injected range offset (m), and the range gain (ppm) and time-stamp
+    /// offset (s) when the run simulated them.
+    pub injected_range_bias_m: Option<f64>,
+    pub injected_range_gain_ppm: Option<f64>,
+    pub injected_time_bias_s: Option<f64>,
     pub error_in_crlb_sigmas: Option<f64>,
     pub estimate: EstimateReport,
     pub plots_published: u64,
@@ -353,6 +358,9 @@ impl<'a> PageReport<'a> {
                     id: x.id,
                     name: &x.name,
                     injected_azimuth_bias_deg: Some(x.injected_azimuth_bias_deg),
+                    injected_range_bias_m: Some(x.injected_range_bias_m),
+                    injected_range_gain_ppm: x.injected_range_gain_ppm,
+                    injected_time_bias_s: x.injected_time_bias_s,
                     error_in_crlb_sigmas: x.error_in_crlb_sigmas,
                     estimate: x.estimate(),
                     plots_published: x.plots_published,
@@ -365,6 +373,9 @@ impl<'a> PageReport<'a> {
                     id: x.id,
                     name: &x.name,
                     injected_azimuth_bias_deg: None,
+                    injected_range_bias_m: None,
+                    injected_range_gain_ppm: None,
+                    injected_time_bias_s: None,
                     error_in_crlb_sigmas: None,
                     estimate: x.estimate.clone(),
                     plots_published: x.plots_published,
@@ -379,5 +390,136 @@ impl<'a> PageReport<'a> {
             Self::Demo(r) => serde_json::to_value(r),
             Self::Run(r) => serde_json::to_value(r),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use boresight_calibrator::JointParametersReport;
+
+    fn estimate(id: u16) -> EstimateReport {
+        EstimateReport {
+            id,
+            estimated_azimuth_bias_deg: 0.301,
+            estimated_sigma_deg: Some(0.002),
+            crlb_sigma_deg: Some(0.0018),
+            estimator: "joint".into(),
+            weighted_bias_deg: 0.29,
+            weighted_sigma_deg: Some(0.001),
+            running_mean_bias_deg: 0.28,
+            running_mean_sigma_deg: Some(0.004),
+            samples: 1200,
+            samples_rejected: 3,
+            state: "model_mismatch".into(),
+            joint: JointParametersReport {
+                estimated_range_bias_m: Some(58.0),
+                estimated_range_sigma_m: Some(2.5),
+                estimated_range_gain_ppm: Some(41.0),
+                estimated_range_gain_sigma_ppm: Some(6.0),
+                estimated_time_bias_s: Some(0.21),
+                estimated_time_sigma_s: Some(0.01),
+                crlb_range_sigma_m: Some(2.4),
+                crlb_range_gain_sigma_ppm: Some(5.5),
+                crlb_time_sigma_s: Some(0.009),
+            },
+        }
+    }
+
+    const ESTIMATE_KEYS: [&str; 13] = [
+        "estimated_azimuth_bias_deg",
+        "estimated_sigma_deg",
+        "crlb_sigma_deg",
+        "estimated_range_bias_m",
+        "estimated_range_sigma_m",
+        "estimated_range_gain_ppm",
+        "estimated_range_gain_sigma_ppm",
+        "estimated_time_bias_s",
+        "estimated_time_sigma_s",
+        "crlb_range_sigma_m",
+        "crlb_range_gain_sigma_ppm",
+        "crlb_time_sigma_s",
+        "state",
+    ];
+
+    #[test]
+    fn a_demo_radar_entry_has_every_parameter_and_what_was_injected() {
+        let scenario = boresight_scenario::Scenario::from_toml_str(
+            include_str!("../../scenario/src/default.toml"),
+            "default",
+        )
+        .expect("scenario");
+        let mut spec = scenario.radars[0].clone();
+        spec.range_bias_m = 60.0;
+        spec.range_gain_ppm = 40.0;
+        spec.time_bias_s = 0.25;
+        let line = RadarReport::of_estimate(&spec, &estimate(spec.site.id), 5000, true);
+        let v = serde_json::to_value(&line).expect("json");
+        for key in ESTIMATE_KEYS {
+            assert!(v[key].is_number() || v[key].is_string(), "{key} in {v}");
+        }
+        assert_eq!(v["state"], "model_mismatch");
+        assert_eq!(v["injected_azimuth_bias_deg"], 0.30);
+        assert_eq!(v["injected_range_bias_m"], 60.0);
+        assert_eq!(v["injected_range_gain_ppm"], 40.0);
+        assert_eq!(v["injected_time_bias_s"], 0.25);
+        // (0.301 − 0.30) / 0.0018
+        assert!((v["error_in_crlb_sigmas"].as_f64().expect("error") - 0.001 / 0.0018).abs() < 1e-9);
+        // The page's view carries the injected values; the calibrator's part round-trips.
+        let report_line = RadarLine {
+            id: line.id,
+            name: &line.name,
+            injected_azimuth_bias_deg: Some(line.injected_azimuth_bias_deg),
+            injected_range_bias_m: Some(line.injected_range_bias_m),
+            injected_range_gain_ppm: line.injected_range_gain_ppm,
+            injected_time_bias_s: line.injected_time_bias_s,
+            error_in_crlb_sigmas: line.error_in_crlb_sigmas,
+            estimate: line.estimate(),
+            plots_published: line.plots_published,
+        };
+        assert_eq!(report_line.estimate, estimate(spec.site.id));
+        // A hand-built run that did not simulate the gain and the clock claims neither.
+        let v = serde_json::to_value(RadarReport::of_estimate(&spec, &estimate(1), 1, false))
+            .expect("json");
+        assert!(
+            v.get("injected_range_gain_ppm").is_none() && v.get("injected_time_bias_s").is_none()
+        );
+        assert_eq!(v["injected_range_bias_m"], 60.0);
+    }
+
+    #[test]
+    fn a_run_radar_entry_has_every_parameter_and_nothing_injected() {
+        let entry = RunRadarReport {
+            id: 4,
+            name: "D".into(),
+            sac: 1,
+            sic: 4,
+            source: "file:r.ast".into(),
+            estimate: estimate(4),
+            plots_published: 10,
+        };
+        let v = serde_json::to_value(&entry).expect("json");
+        for key in ESTIMATE_KEYS {
+            assert!(v[key].is_number() || v[key].is_string(), "{key} in {v}");
+        }
+        assert!(v
+            .as_object()
+            .expect("object")
+            .keys()
+            .all(|k| !k.starts_with("injected")));
+        // An unknown parameter is null, not left out.
+        let mut unknown = entry.clone();
+        unknown.estimate.joint = JointParametersReport::default();
+        let v = serde_json::to_value(&unknown).expect("json");
+        for key in &ESTIMATE_KEYS[3..12] {
+            assert!(v[*key].is_null(), "{key} in {v}");
+        }
+        // What reports from before the range-gain bound read as: None.
+        let mut old = serde_json::to_value(&entry.estimate).expect("json");
+        old.as_object_mut()
+            .expect("object")
+            .remove("crlb_range_gain_sigma_ppm");
+        let back: EstimateReport = serde_json::from_value(old).expect("an older report reads");
+        assert_eq!(back.joint.crlb_range_gain_sigma_ppm, None);
     }
 }

@@ -6,6 +6,7 @@
 
 use crate::{ReportData, ReportError};
 use boresight_calibrator::earth::SiteGeometry;
+use boresight_calibrator::run::EstimatePoint;
 use boresight_geo::{Azimuth, PlaneXy, Stereographic};
 use boresight_integrator::evaluate::{fusion_events, EvaluationConfig};
 use boresight_wire::{Plot, PlotFlags, TargetStatus};
@@ -54,6 +55,112 @@ pub struct BiasPoint {
 pub struct BiasSeries {
     pub id: u16,
     pub points: Vec<BiasPoint>,
+}
+
+/// A joint-estimator parameter of a radar, as the series and figures name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Parameter {
+    /// Measured − true azimuth, degrees.
+    AzimuthBias,
+    /// Measured − true range beyond the gain, metres.
+    RangeOffset,
+    /// Range gain, ppm.
+    RangeGain,
+    /// Measured − true plot time, seconds, relative to the mean over the radars.
+    TimeOffset,
+}
+
+impl Parameter {
+    pub const ALL: [Parameter; 4] = [
+        Self::AzimuthBias,
+        Self::RangeOffset,
+        Self::RangeGain,
+        Self::TimeOffset,
+    ];
+
+    /// The name in figure ids and the JSON (`azimuth_bias`, `range_offset`, ...).
+    pub fn key(self) -> &'static str {
+        match self {
+            Self::AzimuthBias => "azimuth_bias",
+            Self::RangeOffset => "range_offset",
+            Self::RangeGain => "range_gain",
+            Self::TimeOffset => "time_offset",
+        }
+    }
+
+    /// For a person.
+    pub fn title(self) -> &'static str {
+        match self {
+            Self::AzimuthBias => "azimuth bias",
+            Self::RangeOffset => "range offset",
+            Self::RangeGain => "range gain",
+            Self::TimeOffset => "time-stamp offset",
+        }
+    }
+
+    pub fn unit(self) -> &'static str {
+        match self {
+            Self::AzimuthBias => "°",
+            Self::RangeOffset => "m",
+            Self::RangeGain => "ppm",
+            Self::TimeOffset => "s",
+        }
+    }
+
+    /// (estimate, σ, √CRLB) of one publication.
+    fn of(self, p: &EstimatePoint) -> [Option<f64>; 3] {
+        let j = &p.joint;
+        match self {
+            Self::AzimuthBias => [
+                p.estimated_azimuth_bias_deg,
+                p.estimated_sigma_deg,
+                p.crlb_sigma_deg,
+            ],
+            Self::RangeOffset => [
+                j.estimated_range_bias_m,
+                j.estimated_range_sigma_m,
+                j.crlb_range_sigma_m,
+            ],
+            Self::RangeGain => [
+                j.estimated_range_gain_ppm,
+                j.estimated_range_gain_sigma_ppm,
+                j.crlb_range_gain_sigma_ppm,
+            ],
+            Self::TimeOffset => [
+                j.estimated_time_bias_s,
+                j.estimated_time_sigma_s,
+                j.crlb_time_sigma_s,
+            ],
+        }
+    }
+}
+
+/// One publication of one parameter. `None` where the calibrator did not know it
+/// (unobservable, no samples yet).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ParameterPoint {
+    pub t_s: f64,
+    pub estimate: Option<f64>,
+    pub sigma: Option<f64>,
+    pub crlb_sigma: Option<f64>,
+    /// The radar's state was `model_mismatch` at this publication (its σ then is inflated to
+    /// what the residuals show).
+    pub model_mismatch: bool,
+}
+
+/// One estimated parameter of one radar against time: what the joint estimator published at
+/// every publication of the calibrator, in the parameter's unit ([`Parameter::unit`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct ParameterSeries {
+    pub id: u16,
+    pub parameter: Parameter,
+    pub unit: &'static str,
+    /// In a simulation, the value the estimate is compared with: the injected value (the time
+    /// offset minus its mean over the radars, as the estimator reports it: the mean is not
+    /// observable); `None` without truth or when the run did not inject the parameter.
+    pub truth: Option<f64>,
+    pub points: Vec<ParameterPoint>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -184,6 +291,10 @@ pub struct Derived {
     pub simulated: bool,
     pub radars: Vec<RadarInfo>,
     pub bias: Vec<BiasSeries>,
+    /// The joint estimator's parameters, per radar (in the radars' order) and parameter
+    /// ([`Parameter::ALL`] order): only the parameters the calibrator estimated (a value or a
+    /// bound at some publication). Empty when the published estimator is not the joint one.
+    pub parameters: Vec<ParameterSeries>,
     pub air_picture: Option<AirPicture>,
     /// Every aircraft's true track over its observable interval (simulation).
     pub truth_tracks: Vec<Track>,
@@ -256,6 +367,8 @@ impl Derived {
                     .collect(),
             })
             .collect();
+
+        let parameters = parameter_series(data, &radars, &t_s);
 
         let corrections_rad: Vec<f64> = radars
             .iter()
@@ -391,12 +504,81 @@ impl Derived {
             simulated: data.truth.is_some(),
             radars,
             bias,
+            parameters,
             air_picture,
             truth_tracks,
             fused,
             plots_unplaced,
         })
     }
+}
+
+/// Every radar's joint-estimator parameters against time (see [`Derived::parameters`]).
+fn parameter_series(
+    data: &ReportData,
+    radars: &[RadarInfo],
+    t_s: &dyn Fn(i64) -> f64,
+) -> Vec<ParameterSeries> {
+    let calibrator = data.report.calibrator();
+    let lines = data.report.radars();
+    let simulated = data.truth.is_some();
+    // The time offsets are relative to their mean over the radars (the estimator's anchor).
+    let times: Vec<f64> = lines
+        .iter()
+        .filter_map(|l| l.injected_time_bias_s)
+        .collect();
+    let mean_time_s = (!times.is_empty() && times.len() == lines.len())
+        .then(|| times.iter().sum::<f64>() / times.len() as f64);
+    let mut out = Vec::new();
+    for r in radars {
+        let line = lines.iter().find(|l| l.id == r.id);
+        let joint = line.is_some_and(|l| l.estimate.estimator == "joint")
+            || calibrator
+                .radars
+                .iter()
+                .any(|e| e.id == r.id && e.estimator == "joint");
+        if !joint {
+            continue;
+        }
+        for parameter in Parameter::ALL {
+            let points: Vec<ParameterPoint> = calibrator
+                .estimate_history
+                .iter()
+                .filter_map(|h| {
+                    let p = h.radars.iter().find(|p| p.id == r.id)?;
+                    let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
+                    let [estimate, sigma, crlb_sigma] = parameter.of(p).map(finite);
+                    Some(ParameterPoint {
+                        t_s: t_s(h.t_utc_ns),
+                        estimate,
+                        sigma,
+                        crlb_sigma,
+                        model_mismatch: p.state == "model_mismatch",
+                    })
+                })
+                .collect();
+            if !points
+                .iter()
+                .any(|p| p.estimate.is_some() || p.crlb_sigma.is_some())
+            {
+                continue;
+            }
+            let truth = line.filter(|_| simulated).and_then(|l| match parameter {
+                Parameter::AzimuthBias => l.injected_azimuth_bias_deg,
+                Parameter::RangeOffset => l.injected_range_bias_m,
+                Parameter::RangeGain => l.injected_range_gain_ppm,
+                Parameter::TimeOffset => Some(l.injected_time_bias_s? - mean_time_s?),
+            });
+            out.push(ParameterSeries {
+                id: r.id,
+                parameter,
+                unit: parameter.unit(),
+                truth: truth.filter(|v| v.is_finite()),
+                points,
+            });
+        }
+    }
+    out
 }
 
 /// The aircraft a plot belongs to, for grouping (never used for anything but drawing).

@@ -129,6 +129,75 @@ pub fn estimates(out: &mut String, radars: &[RadarLine], simulated: bool) {
     );
 }
 
+/// Per radar, the joint estimator's range and time parameters at the end: injected (in a
+/// simulation), estimate ± σ, the bound. No rows when no radar has them (another estimator).
+pub fn joint_parameters(out: &mut String, radars: &[RadarLine], simulated: bool) {
+    let head = [
+        "radar",
+        "range offset: injected",
+        "estimate ± σ",
+        "Cramér–Rao σ",
+        "range gain: injected",
+        "estimate ± σ",
+        "Cramér–Rao σ",
+        "time offset: injected",
+        "estimate ± σ (vs the radars' mean)",
+        "Cramér–Rao σ",
+    ];
+    let with_unit = |v: String, unit: &str| {
+        if v == "n/a" {
+            v
+        } else {
+            format!("{v} {unit}")
+        }
+    };
+    let pm = |v: Option<f64>, s: Option<f64>, d: usize, unit: &str| match v {
+        Some(_) => format!("{} ± {} {unit}", signed(v, d), num(s, d)),
+        None => "n/a".into(),
+    };
+    let rows: Vec<Vec<String>> = radars
+        .iter()
+        .filter(|r| r.estimate.estimator == "joint")
+        .map(|r| {
+            let j = &r.estimate.joint;
+            let injected = |v: Option<f64>, d: usize, unit: &str| {
+                if simulated {
+                    with_unit(signed(v, d), unit)
+                } else {
+                    "n/a".into()
+                }
+            };
+            vec![
+                format!("{} ({})", r.name, r.id),
+                injected(r.injected_range_bias_m, 1, "m"),
+                pm(j.estimated_range_bias_m, j.estimated_range_sigma_m, 1, "m"),
+                with_unit(num(j.crlb_range_sigma_m, 1), "m"),
+                injected(r.injected_range_gain_ppm, 1, "ppm"),
+                pm(
+                    j.estimated_range_gain_ppm,
+                    j.estimated_range_gain_sigma_ppm,
+                    1,
+                    "ppm",
+                ),
+                with_unit(num(j.crlb_range_gain_sigma_ppm, 1), "ppm"),
+                injected(r.injected_time_bias_s, 3, "s"),
+                pm(j.estimated_time_bias_s, j.estimated_time_sigma_s, 4, "s"),
+                with_unit(num(j.crlb_time_sigma_s, 4), "s"),
+            ]
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    table(
+        out,
+        "table-joint",
+        "Range and time parameters per radar, joint estimator (measured − true; null: not estimated or unobservable)",
+        &head,
+        &rows,
+    );
+}
+
 /// The three fusion configurations side by side (method rule M9 in numbers); no rows without
 /// truth.
 pub fn fusion(out: &mut String, f: Option<&FusionBlock>) {

@@ -53,6 +53,14 @@ pub fn render_text(r: &Report) -> String {
             radar.state,
             radar.running_mean_bias_deg,
         );
+        s += &joint_line(
+            &radar.joint,
+            Some((
+                radar.injected_range_bias_m,
+                radar.injected_range_gain_ppm,
+                radar.injected_time_bias_s,
+            )),
+        );
     }
     let f = &r.fusion;
     let _ = writeln!(
@@ -140,6 +148,7 @@ pub fn render_run_text(r: &RunReport) -> String {
             e.state,
             x.source
         );
+        s += &joint_line(&e.joint, None);
     }
     let _ = writeln!(
         s,
@@ -147,6 +156,73 @@ pub fn render_run_text(r: &RunReport) -> String {
         r.targets.updates, r.targets.tracks, r.targets.confirmed_tracks
     );
     s
+}
+
+/// The joint estimator's range and time parameters of a radar, one indented line (nothing
+/// when none is known): estimate ± σ (√CRLB) and, in a simulation, what was injected.
+fn joint_line(
+    j: &boresight_calibrator::JointParametersReport,
+    injected: Option<(f64, Option<f64>, Option<f64>)>,
+) -> String {
+    let part = |name: &str,
+                v: Option<f64>,
+                sigma: Option<f64>,
+                bound: Option<f64>,
+                truth: Option<f64>,
+                unit: &str,
+                d: usize| {
+        let v = v?;
+        let mut t = format!(
+            "{name} {v:+.d$} ± {} {unit} (CRLB {})",
+            sigma.map_or("n/a".into(), |x| format!("{x:.d$}")),
+            bound.map_or("n/a".into(), |x| format!("{x:.d$}"))
+        );
+        if let Some(i) = truth {
+            t += &format!(", injected {i:+.d$}");
+        }
+        Some(t)
+    };
+    let (ib, ig, it) = match injected {
+        Some((b, g, t)) => (Some(b), g, t),
+        None => (None, None, None),
+    };
+    let parts: Vec<String> = [
+        part(
+            "range offset",
+            j.estimated_range_bias_m,
+            j.estimated_range_sigma_m,
+            j.crlb_range_sigma_m,
+            ib,
+            "m",
+            1,
+        ),
+        part(
+            "gain",
+            j.estimated_range_gain_ppm,
+            j.estimated_range_gain_sigma_ppm,
+            j.crlb_range_gain_sigma_ppm,
+            ig,
+            "ppm",
+            1,
+        ),
+        part(
+            "time offset (vs mean)",
+            j.estimated_time_bias_s,
+            j.estimated_time_sigma_s,
+            j.crlb_time_sigma_s,
+            it,
+            "s",
+            4,
+        ),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!("      {}\n", parts.join("; "))
+    }
 }
 
 /// The loss breakdown, one line, when anything was lost or skipped (else nothing).

@@ -13,10 +13,41 @@ use boresight_report::{
 use std::collections::{BTreeMap, BTreeSet};
 use support::{titles, Run};
 
-/// One run (the embedded default shortened to 300 s and 40 aircraft) for every test here.
+/// One run (the embedded default shortened to 300 s and 40 aircraft, with range offsets,
+/// gains and clock offsets on its radars) for every test here.
 fn simulate() -> &'static Run {
     static RUN: std::sync::OnceLock<Run> = std::sync::OnceLock::new();
-    RUN.get_or_init(|| support::simulate(support::scenario(300.0, 40)))
+    RUN.get_or_init(|| support::simulate(support::impaired(support::scenario(300.0, 40))))
+}
+
+/// The joint parameters' figures' keys, in order.
+const PARAMETERS: [&str; 4] = ["azimuth_bias", "range_offset", "range_gain", "time_offset"];
+
+/// Of one publication of one radar, parameter `k` of [`PARAMETERS`]: (estimate, σ, √CRLB).
+fn parameter_of(p: &boresight_calibrator::run::EstimatePoint, k: usize) -> [Option<f64>; 3] {
+    let j = &p.joint;
+    match k {
+        0 => [
+            p.estimated_azimuth_bias_deg,
+            p.estimated_sigma_deg,
+            p.crlb_sigma_deg,
+        ],
+        1 => [
+            j.estimated_range_bias_m,
+            j.estimated_range_sigma_m,
+            j.crlb_range_sigma_m,
+        ],
+        2 => [
+            j.estimated_range_gain_ppm,
+            j.estimated_range_gain_sigma_ppm,
+            j.crlb_range_gain_sigma_ppm,
+        ],
+        _ => [
+            j.estimated_time_bias_s,
+            j.estimated_time_sigma_s,
+            j.crlb_time_sigma_s,
+        ],
+    }
 }
 
 /// Counts of what an SVG draws, by (element kind, colour).
@@ -169,6 +200,10 @@ fn the_report_of_a_short_run_has_every_figure_with_its_series() {
     for r in &run.scenario.radars {
         expected.push(format!("bias-radar-{}", r.site.id));
         expected.push(format!("sigma-radar-{}", r.site.id));
+        // The joint estimator (the default) estimates all four parameters.
+        for k in PARAMETERS {
+            expected.push(format!("parameter-{k}-radar-{}", r.site.id));
+        }
     }
     expected.extend(["air-picture", "fusion-tracks", "sample-map"].map(String::from));
     let ids: Vec<&str> = rendered.figures.iter().map(|f| f.id.as_str()).collect();
@@ -241,6 +276,81 @@ fn the_report_of_a_short_run_has_every_figure_with_its_series() {
                 && texts.iter().any(|t| t.contains("simulated time"))
         );
     }
+
+    // Every joint parameter of every radar against time: one point per publication with a
+    // value, its σ band and the bound, the injected value (the time offset relative to the
+    // radars' mean), and the estimate ending near it.
+    let mean_time_s = support::IMPAIRMENTS.iter().map(|i| i.2).sum::<f64>() / 3.0;
+    let series = rendered.json["figures"]["parameters"]
+        .as_array()
+        .expect("parameter series");
+    assert_eq!(series.len(), PARAMETERS.len() * run.scenario.radars.len());
+    for (r, (bias, gain, time)) in run.scenario.radars.iter().zip(support::IMPAIRMENTS) {
+        let truths = [r.azimuth_bias_deg, bias, gain, time - mean_time_s];
+        for (k, key) in PARAMETERS.iter().enumerate() {
+            let id = format!("parameter-{key}-radar-{}", r.site.id);
+            let f = fig(&id);
+            let values: Vec<[Option<f64>; 3]> = history
+                .iter()
+                .filter_map(|h| h.radars.iter().find(|p| p.id == r.site.id))
+                .map(|p| parameter_of(p, k))
+                .collect();
+            let with_value = values.iter().filter(|v| v[0].is_some()).count();
+            assert!(
+                with_value >= 10,
+                "{id}: {with_value} publications with a value"
+            );
+            assert_eq!(series_count(f, "estimate"), with_value, "{id}");
+            assert_eq!(series_count(f, "injected"), 2, "{id}");
+            assert!(
+                matches!(f.series.iter().find(|s| s.name == "estimate ± σ").map(|s| &s.mark), Some(SeriesMark::Band { parts }) if *parts >= 1),
+                "{id}"
+            );
+            assert!(
+                matches!(f.series.iter().find(|s| s.name == "injected ± Cramér–Rao σ").map(|s| &s.mark), Some(SeriesMark::Dashes { lines }) if *lines >= 2),
+                "{id}"
+            );
+            let texts = &drawn[&id].texts;
+            assert!(
+                texts
+                    .iter()
+                    .any(|t| t.contains(&format!("[{}]", ["°", "m", "ppm", "s"][k]))),
+                "{id}: the value axis names the unit: {texts:?}"
+            );
+            // report.json: the series of this figure, with its truth.
+            let s = series
+                .iter()
+                .find(|s| s["id"].as_u64() == Some(u64::from(r.site.id)) && s["parameter"] == *key)
+                .unwrap_or_else(|| panic!("{id}: no series in report.json"));
+            let truth = s["truth"].as_f64().expect("truth");
+            assert!(
+                (truth - truths[k]).abs() < 1e-12,
+                "{id}: truth {truth}, injected {}",
+                truths[k]
+            );
+            assert_eq!(
+                s["points"].as_array().map(Vec::len),
+                Some(values.len()),
+                "{id}"
+            );
+            // The estimate converges on the injected value: the last one within 5 of its σ,
+            // and its σ not under half the bound.
+            let [v, sigma, bound] = values.last().copied().expect("a publication");
+            let (v, sigma, bound) = (
+                v.expect("estimate"),
+                sigma.expect("σ"),
+                bound.expect("bound"),
+            );
+            assert!(
+                (v - truths[k]).abs() <= 5.0 * sigma,
+                "{id}: {v} ± {sigma}, injected {}",
+                truths[k]
+            );
+            assert!(sigma >= 0.5 * bound, "{id}: σ {sigma}, bound {bound}");
+            assert!(rendered.html.contains(&format!("<figure id=\"{id}\"")));
+        }
+    }
+    assert!(rendered.html.contains("<table id=\"table-joint\""));
 
     // The air picture: at least two radars' plots before and after, true tracks, and the
     // corrected plots closer to the truth than the raw ones (M9: one cluster per aircraft).
@@ -427,4 +537,93 @@ fn a_report_without_truth_or_fusion_still_renders() {
         .series
         .iter()
         .any(|s| s.name == "weighted ± Cramér–Rao σ"));
+    // The joint parameters are drawn without truth too: around the estimate, nothing injected.
+    let params: Vec<_> = rendered
+        .figures
+        .iter()
+        .filter(|f| f.id.starts_with("parameter-"))
+        .collect();
+    assert_eq!(params.len(), PARAMETERS.len() * run.scenario.radars.len());
+    for f in params {
+        assert!(f.series.iter().all(|s| s.name != "injected"), "{}", f.id);
+        assert!(
+            f.series.iter().any(|s| s.name == "estimate ± Cramér–Rao σ"),
+            "{}",
+            f.id
+        );
+        assert!(series_count(f, "estimate") >= 10, "{}", f.id);
+    }
+    assert!(rendered.json["figures"]["parameters"]
+        .as_array()
+        .is_some_and(|s| s.iter().all(|s| s["truth"].is_null())));
+}
+
+/// The report of the same plots with another calibrator configuration (no fusion, no truth).
+fn rendered_with(engine: boresight_calibrator::CalibratorConfig) -> boresight_report::Rendered {
+    let run = simulate();
+    let mut role = boresight_calibrator::run::CalibratorRoleConfig::new(
+        "unused",
+        run.scenario.sites(),
+        run.scenario.origin,
+    );
+    role.engine = engine;
+    let calibrator = boresight_calibrator::run::replay(&role, &run.plots).expect("replay");
+    let mut report = support::report(run);
+    for r in &mut report.radars {
+        let e = calibrator
+            .radars
+            .iter()
+            .find(|e| e.id == r.id)
+            .expect("estimate");
+        let spec = run
+            .scenario
+            .radars
+            .iter()
+            .find(|s| s.site.id == r.id)
+            .expect("radar");
+        *r = boresight_report::RadarReport::of_estimate(spec, e, r.plots_published, true);
+    }
+    report.processes.calibrator = calibrator;
+    let frame = Frame::of_scenario(&run.scenario);
+    render(&ReportData {
+        report: PageReport::Demo(&report),
+        frame: &frame,
+        plots: &run.plots,
+        fusion: &[],
+        truth: None,
+    })
+    .expect("render")
+}
+
+#[test]
+fn only_the_parameters_the_calibrator_estimated_are_drawn() {
+    use boresight_calibrator::{CalibratorConfig, EstimatorKind};
+    let radars = simulate().scenario.radars.len();
+    let ids = |r: &boresight_report::Rendered| -> BTreeSet<String> {
+        r.figures
+            .iter()
+            .filter(|f| f.id.starts_with("parameter-"))
+            .map(|f| f.id.clone())
+            .collect()
+    };
+    // The range gain fixed at 0: no range-gain figure, the other three per radar.
+    let mut no_gain = CalibratorConfig::default();
+    no_gain.joint.layout.range_gain = false;
+    let shown = ids(&rendered_with(no_gain));
+    assert_eq!(shown.len(), 3 * radars, "{shown:?}");
+    assert!(
+        shown.iter().all(|id| !id.contains("range_gain")),
+        "{shown:?}"
+    );
+    // The weighted estimator estimates only the azimuth: the bias figures, no parameter figures.
+    let weighted = rendered_with(CalibratorConfig {
+        estimator: EstimatorKind::Weighted,
+        ..CalibratorConfig::default()
+    });
+    assert!(ids(&weighted).is_empty(), "{:?}", ids(&weighted));
+    assert!(weighted
+        .figures
+        .iter()
+        .any(|f| f.id.starts_with("bias-radar-")));
+    assert!(!weighted.html.contains("table-joint"));
 }

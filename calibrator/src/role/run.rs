@@ -130,8 +130,12 @@ pub struct JointParametersReport {
     pub estimated_range_gain_sigma_ppm: Option<f64>,
     pub estimated_time_bias_s: Option<f64>,
     pub estimated_time_sigma_s: Option<f64>,
-    /// √CRLB of the joint model's range offset and time offset for the samples used.
+    /// √CRLB of the joint model's range offset, range gain and time offset for the samples
+    /// used (each `None` when the parameter is not estimated or the bound is not finite).
     pub crlb_range_sigma_m: Option<f64>,
+    /// Absent from reports written before it was added (read as `None`).
+    #[serde(default)]
+    pub crlb_range_gain_sigma_ppm: Option<f64>,
     pub crlb_time_sigma_s: Option<f64>,
 }
 
@@ -163,6 +167,11 @@ impl JointParametersReport {
                 .range_offset_m
                 .estimated
                 .then(|| bound(JointParameterKind::RangeOffset))
+                .flatten(),
+            crlb_range_gain_sigma_ppm: j
+                .range_gain_ppm
+                .estimated
+                .then(|| bound(JointParameterKind::RangeGain))
                 .flatten(),
             crlb_time_sigma_s: j
                 .time_offset_s
@@ -222,7 +231,9 @@ pub struct CalibratorReport {
 pub const ESTIMATE_HISTORY_CAPACITY: usize = 10_000;
 
 /// One radar at one publication (degrees; bias = −correction). `None` where the value is not
-/// known (no samples, unobservable, an infinite σ).
+/// known (no samples, unobservable, an infinite σ). The fields added with the joint estimator
+/// (the selected estimator's azimuth and the joint parameters) read as `None` from a report
+/// written before them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EstimatePoint {
     pub id: u16,
@@ -230,9 +241,20 @@ pub struct EstimatePoint {
     pub running_mean_sigma_deg: Option<f64>,
     pub weighted_bias_deg: Option<f64>,
     pub weighted_sigma_deg: Option<f64>,
+    /// The bound of the selected estimator's model (the joint bound's azimuth with `joint`).
     pub crlb_sigma_deg: Option<f64>,
+    /// The selected (published) estimator's azimuth bias and σ.
+    #[serde(default)]
+    pub estimated_azimuth_bias_deg: Option<f64>,
+    #[serde(default)]
+    pub estimated_sigma_deg: Option<f64>,
+    /// The joint estimator's range and time parameters and their bounds, as
+    /// [`EstimateReport`] gives them at the end.
+    #[serde(flatten)]
+    pub joint: JointParametersReport,
     /// Samples the published estimator used for this radar.
     pub samples: u64,
+    /// As [`EstimateReport::state`] (`model_mismatch` included).
     pub state: String,
 }
 
@@ -268,8 +290,11 @@ impl EstimateHistoryEntry {
                     weighted_bias_deg: bias(&e.weighted),
                     weighted_sigma_deg: sigma(&e.weighted),
                     crlb_sigma_deg: e.crlb_sigma_rad.map(f64::to_degrees).and_then(finite),
+                    estimated_azimuth_bias_deg: bias(e.selected_estimate()),
+                    estimated_sigma_deg: sigma(e.selected_estimate()),
+                    joint: JointParametersReport::of(e),
                     samples: e.samples_used,
-                    state: e.state.name().into(),
+                    state: report_state(e).into(),
                 })
                 .collect(),
         }

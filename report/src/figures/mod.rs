@@ -7,6 +7,7 @@
 pub mod air_picture;
 pub mod bias;
 pub mod fusion;
+pub mod parameters;
 pub mod samples;
 
 use crate::series::Bounds;

@@ -28,6 +28,23 @@ pub fn scenario(duration_s: f64, aircraft: u32) -> Scenario {
     Scenario::from_toml_str(&text, "short").expect("scenario")
 }
 
+/// Per radar (range_bias_m, range_gain_ppm, time_bias_s), scenarios/realistic.toml's values.
+pub const IMPAIRMENTS: [(f64, f64, f64); 3] =
+    [(60.0, 40.0, 0.25), (-45.0, -25.0, 0.0), (30.0, 15.0, -0.15)];
+
+/// The scenario with [`IMPAIRMENTS`] on its three radars (range offsets, gains and clock
+/// offsets, for the joint estimator to find).
+pub fn impaired(scenario: Scenario) -> Scenario {
+    let mut scenario = scenario;
+    assert_eq!(scenario.radars.len(), IMPAIRMENTS.len());
+    for (r, (bias, gain, time)) in scenario.radars.iter_mut().zip(IMPAIRMENTS) {
+        r.range_bias_m = bias;
+        r.range_gain_ppm = gain;
+        r.time_bias_s = time;
+    }
+    scenario
+}
+
 pub struct Run {
     pub scenario: Scenario,
     pub world: World,
@@ -136,7 +153,7 @@ pub fn report(run: &Run) -> Report {
                 .find(|e| e.id == r.site.id)
                 .expect("estimate");
             let published = run.plots.iter().filter(|p| p.radar_id == r.site.id).count();
-            RadarReport::of_estimate(r, e, published as u64, false)
+            RadarReport::of_estimate(r, e, published as u64, true)
         })
         .collect();
     let n = run.plots.len() as u64;
