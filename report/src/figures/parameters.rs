@@ -15,7 +15,8 @@ use plotters::prelude::*;
 
 /// The joint estimator's colour (the published estimate).
 pub const JOINT: RGBColor = RGBColor(0, 122, 122);
-const SIZE: (u32, u32) = (690, 300);
+/// Two side by side on the page (its body is 1356 px wide between the paddings).
+const SIZE: (u32, u32) = (660, 300);
 
 /// The figure's id: `parameter-{key}-radar-{id}` ([`Parameter::key`]).
 pub fn figure_id(parameter: Parameter, radar_id: u16) -> String {
@@ -256,9 +257,11 @@ fn figure(radar: &RadarInfo, s: &ParameterSeries) -> Result<Figure, ReportError>
 }
 
 fn value(v: Option<f64>, unit: &str, signed: bool) -> String {
+    // Degrees stick to the number; other units stand apart.
+    let gap = if unit == "°" { "" } else { " " };
     match v.filter(|x| x.is_finite()) {
-        Some(x) if signed && x >= 0.0 => format!("+{} {unit}", sig3(x)),
-        Some(x) => format!("{} {unit}", sig3(x)),
+        Some(x) if signed && x >= 0.0 => format!("+{}{gap}{unit}", sig3(x)),
+        Some(x) => format!("{}{gap}{unit}", sig3(x)),
         None => "n/a".into(),
     }
 }
@@ -280,9 +283,13 @@ fn final_values(s: &ParameterSeries) -> String {
         out.push_str(&format!(" (σ/√CRLB {:.2})", sigma / c));
     }
     if let Some(t) = s.truth {
-        out.push_str(&format!("; injected {}", value(Some(t), unit, true)));
         if s.parameter == Parameter::TimeOffset {
-            out.push_str(" (relative to the radars' mean: the mean is not observable)");
+            out.push_str(&format!(
+                "; injected minus the radars' mean (the mean is not observable) {}",
+                value(Some(t), unit, true)
+            ));
+        } else {
+            out.push_str(&format!("; injected {}", value(Some(t), unit, true)));
         }
         if let (Some(e), Some(sigma)) = (p.estimate, p.sigma.filter(|v| *v > 0.0)) {
             out.push_str(&format!(", the estimate {:+.2} σ off", (e - t) / sigma));
