@@ -206,6 +206,43 @@ pub struct JointAccuracy {
     pub samples_used_per_run: f64,
     /// Every estimated parameter, in the order azimuth bias, range offset, range gain, time offset.
     pub parameters: Vec<JointParameterAccuracy>,
+    /// The azimuth's price of estimating the other parameters (`None` without runs with both).
+    pub azimuth_price: Option<AzimuthPrice>,
+}
+
+/// The joint azimuth σ against the azimuth-only bound on the same samples
+/// ([`boresight_calibrator::crlb::JointCrlbAccumulator::azimuth_only_sigmas`]: the bound if the
+/// azimuth bias were the only unknown), per run, over the runs with both.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AzimuthPrice {
+    pub runs: u32,
+    /// Mean over the runs of √CRLB_azimuth-only, degrees.
+    pub mean_azimuth_only_root_crlb_deg: f64,
+    /// Mean and largest over the runs of σ_azimuth(joint, reported) / √CRLB_azimuth-only.
+    pub mean_sigma_over_azimuth_only_bound: f64,
+    pub max_sigma_over_azimuth_only_bound: f64,
+    /// Mean over the runs of √CRLB_azimuth(joint) / √CRLB_azimuth-only (the bound's own price).
+    pub mean_joint_bound_over_azimuth_only_bound: f64,
+}
+
+/// [`AzimuthPrice`] of (σ reported, √CRLB joint, √CRLB azimuth-only) per run, radians.
+pub fn azimuth_price(points: &[(f64, f64, f64)]) -> Option<AzimuthPrice> {
+    let ok: Vec<&(f64, f64, f64)> = points
+        .iter()
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite() && p.2 > 0.0)
+        .collect();
+    if ok.is_empty() {
+        return None;
+    }
+    let n = ok.len() as f64;
+    let sigma_ratio: Vec<f64> = ok.iter().map(|p| p.0 / p.2).collect();
+    Some(AzimuthPrice {
+        runs: ok.len() as u32,
+        mean_azimuth_only_root_crlb_deg: ok.iter().map(|p| p.2.to_degrees()).sum::<f64>() / n,
+        mean_sigma_over_azimuth_only_bound: sigma_ratio.iter().sum::<f64>() / n,
+        max_sigma_over_azimuth_only_bound: sigma_ratio.iter().copied().fold(0.0, f64::max),
+        mean_joint_bound_over_azimuth_only_bound: ok.iter().map(|p| p.1 / p.2).sum::<f64>() / n,
+    })
 }
 
 /// One joint parameter of one radar over the runs, in `unit`. `None` where a statistic is
@@ -255,7 +292,17 @@ pub struct JointGoalOutcome {
     pub mean_error_goal_met: bool,
     /// Every parameter's NEES in the goal's range.
     pub nees_goal_met: bool,
+    /// Runs (over every radar) whose azimuth error is within 3 σ reported, of the runs.
+    pub azimuth_within_3_sigma_runs: u32,
+    pub azimuth_runs: u32,
+    /// The largest over the radars and runs of σ_azimuth(joint)/√CRLB_azimuth-only, and whether
+    /// it is at most [`GOAL_AZIMUTH_PRICE_MAX`].
+    pub worst_azimuth_sigma_over_azimuth_only_bound: Option<f64>,
+    pub azimuth_price_goal_met: bool,
 }
+
+/// The goal: the joint azimuth σ at most this times the azimuth-only bound.
+pub const GOAL_AZIMUTH_PRICE_MAX: f64 = 2.0;
 
 /// Per run, the mean over a radar's plots of the drawn azimuth noise (measured −
 /// true − injected bias): the error of a genie that knows every true position and
@@ -357,6 +404,8 @@ struct JointRun {
     /// In [`JointParameterKind::slot`] order, in the parameters' units (rad, m, ppm, s).
     parameters: [JointParameter; 4],
     crlb: [Option<f64>; 4],
+    /// √CRLB of the azimuth bias were it the only unknown, same samples (rad).
+    azimuth_only_crlb: Option<f64>,
     truth: [f64; 4],
     samples: u64,
     model_mismatch: bool,
@@ -527,8 +576,9 @@ fn run_once(
     }
     cal.flush();
     let stats = cal.stats();
+    let azimuth_only = cal.joint_azimuth_only_crlb_sigmas();
     let mut radars = Vec::new();
-    for e in cal.estimates() {
+    for (k, e) in cal.estimates().into_iter().enumerate() {
         let i = specs
             .iter()
             .position(|r| r.site.id == e.radar_id)
@@ -550,6 +600,7 @@ fn run_once(
                     j.time_offset_s,
                 ],
                 crlb: e.joint_crlb.unwrap_or([None; 4]),
+                azimuth_only_crlb: azimuth_only.get(k).copied().flatten(),
                 truth: truths[i],
                 samples: j.samples,
                 model_mismatch: j.state == JointState::ModelMismatch,
@@ -809,11 +860,18 @@ fn joint_accuracy(runs: &[RunResult], radar: usize) -> Option<JointAccuracy> {
             unobservable,
         ));
     }
+    let az = JointParameterKind::AzimuthBias.slot();
+    let price: Vec<(f64, f64, f64)> = joint
+        .iter()
+        .filter(|j| j.parameters[az].observable)
+        .filter_map(|j| Some((j.parameters[az].sigma, j.crlb[az]?, j.azimuth_only_crlb?)))
+        .collect();
     Some(JointAccuracy {
         model_mismatch_runs: joint.iter().filter(|j| j.model_mismatch).count() as u32,
         samples_used_per_run: joint.iter().map(|j| j.samples as f64).sum::<f64>()
             / runs.len().max(1) as f64,
         parameters,
+        azimuth_price: azimuth_price(&price),
     })
 }
 
@@ -829,6 +887,16 @@ pub fn joint_goal(radars: &[RadarAccuracy]) -> Option<JointGoalOutcome> {
     }
     let nees: Vec<f64> = params.iter().filter_map(|p| p.nees).collect();
     let [lo, hi] = GOAL_NEES_RANGE;
+    let azimuths: Vec<&JointParameterAccuracy> = params
+        .iter()
+        .copied()
+        .filter(|p| p.parameter == "azimuth_bias")
+        .collect();
+    let worst_price = radars
+        .iter()
+        .filter_map(|r| r.joint.as_ref()?.azimuth_price.as_ref())
+        .map(|p| p.max_sigma_over_azimuth_only_bound)
+        .reduce(f64::max);
     Some(JointGoalOutcome {
         rmse_over_root_crlb_max: GOAL_RMSE_OVER_ROOT_CRLB,
         mean_error_max_se: GOAL_MEAN_ERROR_SE,
@@ -847,6 +915,10 @@ pub fn joint_goal(radars: &[RadarAccuracy]) -> Option<JointGoalOutcome> {
         nees_goal_met: params
             .iter()
             .all(|p| p.nees.is_some_and(|x| (lo..=hi).contains(&x))),
+        azimuth_within_3_sigma_runs: azimuths.iter().map(|p| p.within_3_sigma_runs).sum(),
+        azimuth_runs: azimuths.iter().map(|p| p.runs).sum(),
+        worst_azimuth_sigma_over_azimuth_only_bound: worst_price,
+        azimuth_price_goal_met: worst_price.is_some_and(|x| x <= GOAL_AZIMUTH_PRICE_MAX),
     })
 }
 
@@ -879,6 +951,7 @@ fn add_sync(total: &mut SyncStats, s: &SyncStats) {
     total.plots_gated += s.plots_gated;
     total.plots_ambiguous += s.plots_ambiguous;
     total.interpolations += s.interpolations;
+    total.interpolations_on_arc += s.interpolations_on_arc;
     total.simultaneous += s.simultaneous;
     total.gaps_too_long += s.gaps_too_long;
     total.waits_expired += s.waits_expired;
@@ -1194,6 +1267,18 @@ fn render_joint(out: &mut String, s: &ScenarioAccuracy) {
             "  {:<10} joint: {:.1} samples per run, model mismatch in {}/{} runs",
             "", j.samples_used_per_run, j.model_mismatch_runs, s.runs
         );
+        if let Some(p) = &j.azimuth_price {
+            let _ = writeln!(
+                out,
+                "  {:<10} azimuth vs the azimuth-only bound on the same samples ({} runs): √CRLB az-only {:.6} deg; σ az(joint)/√CRLB az-only mean {:.3}, max {:.3}; √CRLB az(joint)/√CRLB az-only {:.3}",
+                "",
+                p.runs,
+                p.mean_azimuth_only_root_crlb_deg,
+                p.mean_sigma_over_azimuth_only_bound,
+                p.max_sigma_over_azimuth_only_bound,
+                p.mean_joint_bound_over_azimuth_only_bound
+            );
+        }
     }
     let met = |b: bool| if b { "met" } else { "MISSED" };
     let _ = writeln!(
@@ -1209,5 +1294,14 @@ fn render_joint(out: &mut String, s: &ScenarioAccuracy) {
         met(g.nees_goal_met),
         f(g.nees_min, 0, 3),
         f(g.nees_max, 0, 3)
+    );
+    let _ = writeln!(
+        out,
+        "  goals (joint azimuth): every radar's error within 3σ: {}/{} runs; σ az(joint) ≤ {:.0} × the azimuth-only bound: {} (worst {})",
+        g.azimuth_within_3_sigma_runs,
+        g.azimuth_runs,
+        GOAL_AZIMUTH_PRICE_MAX,
+        met(g.azimuth_price_goal_met),
+        f(g.worst_azimuth_sigma_over_azimuth_only_bound, 0, 3)
     );
 }

@@ -378,7 +378,22 @@ fn a_joint_run_reports_every_estimated_parameter_and_its_goals() {
             assert!(p["mean_within_2se"].is_boolean());
             assert!(p["within_3_sigma_runs"].as_u64().is_some_and(|n| n <= 2));
         }
+        // The azimuth's price: the joint σ against the azimuth-only bound on the same samples.
+        // Knowing the other parameters can only help: the joint bound is at least the
+        // azimuth-only one; on the default scenario (three radars) estimating them costs the
+        // azimuth far less than the goal's factor 2.
+        let price = &j["azimuth_price"];
+        assert_eq!(price["runs"], 2, "{price}");
+        finite(price, "mean_azimuth_only_root_crlb_deg");
+        let bound_ratio = price["mean_joint_bound_over_azimuth_only_bound"]
+            .as_f64()
+            .unwrap();
+        assert!((1.0..2.0).contains(&bound_ratio), "{price}");
+        let sigma_ratio = price["max_sigma_over_azimuth_only_bound"].as_f64().unwrap();
+        assert!((1.0..2.0).contains(&sigma_ratio), "{price}");
     }
+    assert!(text.contains("σ az(joint)/√CRLB az-only mean"));
+    assert!(text.contains("goals (joint azimuth): every radar's error within 3σ:"));
     let g = &s["joint_goal"];
     for key in [
         "rmse_over_root_crlb_max",
@@ -389,7 +404,17 @@ fn a_joint_run_reports_every_estimated_parameter_and_its_goals() {
     ] {
         finite(g, key);
     }
-    for key in ["rmse_goal_met", "mean_error_goal_met", "nees_goal_met"] {
+    finite(g, "worst_azimuth_sigma_over_azimuth_only_bound");
+    assert_eq!(g["azimuth_runs"], 6);
+    assert!(g["azimuth_within_3_sigma_runs"]
+        .as_u64()
+        .is_some_and(|n| n <= 6));
+    for key in [
+        "rmse_goal_met",
+        "mean_error_goal_met",
+        "nees_goal_met",
+        "azimuth_price_goal_met",
+    ] {
         assert!(g[key].is_boolean(), "{key}");
     }
     assert_eq!(g["nees_range"], serde_json::json!([0.7, 1.4]));
@@ -406,4 +431,26 @@ fn a_joint_run_reports_every_estimated_parameter_and_its_goals() {
     assert!(json["scenarios"][0].get("joint_goal").is_none());
     assert!(json["scenarios"][0]["radars"][0].get("joint").is_none());
     assert!(!accuracy::render_text(&weighted).contains("joint"));
+}
+
+#[test]
+fn the_azimuth_price_of_constructed_runs_is_the_known_ratio() {
+    // (σ reported, √CRLB joint, √CRLB azimuth-only): ratios 1.5 and 2.5 of σ, 1.2 and 2 of the
+    // bound; a run without a finite azimuth-only bound is left out.
+    let points = [(3.0, 2.4, 2.0), (5.0, 4.0, 2.0), (1.0, 1.0, f64::INFINITY)];
+    let p = accuracy::azimuth_price(&points).unwrap();
+    assert_eq!(p.runs, 2);
+    assert!(close(p.mean_sigma_over_azimuth_only_bound, 2.0, 1e-12));
+    assert!(close(p.max_sigma_over_azimuth_only_bound, 2.5, 1e-12));
+    assert!(close(
+        p.mean_joint_bound_over_azimuth_only_bound,
+        1.6,
+        1e-12
+    ));
+    assert!(close(
+        p.mean_azimuth_only_root_crlb_deg,
+        2f64.to_degrees(),
+        1e-12
+    ));
+    assert!(accuracy::azimuth_price(&[]).is_none());
 }

@@ -414,6 +414,29 @@ impl JointCrlbAccumulator {
             .collect()
     }
 
+    /// √CRLB of each radar's azimuth bias were it the only unknown (the range offsets and
+    /// gains, time offsets and atmosphere corrections known; the positions, heights and
+    /// transponder delays still eliminated, as in the joint bound): the inverse of the
+    /// azimuth block of the same accumulated information, samples and noise model as
+    /// [`Self::sigmas`]. σ_azimuth(joint)/this is the price of estimating the rest; `None`
+    /// where the block is singular for that radar.
+    pub fn azimuth_only_sigmas(&self, rcond: f64) -> Vec<Option<f64>> {
+        let p = parameter_count(self.n);
+        let index: Vec<usize> = (0..self.n)
+            .map(|i| JointParameterKind::AzimuthBias.index(i))
+            .collect();
+        let block: Vec<f64> = index
+            .iter()
+            .flat_map(|&a| index.iter().map(move |&b| (a, b)))
+            .map(|(a, b)| self.information.get(a * p + b).copied().unwrap_or(0.0))
+            .collect();
+        crate::information::solve_information(self.n, &block, &vec![0.0; self.n], rcond)
+            .variance
+            .into_iter()
+            .map(|v| v.map(f64::sqrt))
+            .collect()
+    }
+
     /// √CRLB of the atmosphere parameters ([`AtmosphereParameter::slot`] order).
     pub fn atmosphere_sigmas(&self, rcond: f64) -> [Option<f64>; ATMOSPHERE_PARAMETERS] {
         let sol = self.solve(rcond);

@@ -37,7 +37,7 @@ use crate::estimator::{
     PARAMETERS_PER_RADAR,
 };
 use crate::intersection::{reference_point, IntersectionFailure, ReferencePoint, Rule};
-use crate::sync::{AircraftKey, Sample, SyncStats, Synchronizer};
+use crate::sync::{interpolation_variance_factor, AircraftKey, Sample, SyncStats, Synchronizer};
 
 /// Why a synchronized sample was not used. Counted per reason, and per radar of the sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, thiserror::Error, Serialize, Deserialize)]
@@ -456,6 +456,16 @@ impl Calibrator {
             .collect()
     }
 
+    /// Per radar in id order, √CRLB of the azimuth bias were it the joint model's only
+    /// unknown, on the joint bound's samples and noise model
+    /// ([`JointCrlbAccumulator::azimuth_only_sigmas`]), radians; empty unless the joint
+    /// estimator is selected.
+    pub fn joint_azimuth_only_crlb_sigmas(&self) -> Vec<Option<f64>> {
+        self.joint_crlb.as_ref().map_or_else(Vec::new, |b| {
+            b.azimuth_only_sigmas(self.config.unobservable_rcond)
+        })
+    }
+
     /// The correction table to publish at `epoch` (valid from the newest sample).
     pub fn corrections(&self, epoch: u64) -> Vec<Correction> {
         let t = self.last_sample_ns.unwrap_or(0);
@@ -668,6 +678,7 @@ impl Calibrator {
             })
             .collect();
         self.crlb.update(&q_xy, &crlb_radars);
+        let reference_scan_s = self.reference_scan_s(s);
         if let (Some(joint), Some(bound), Some((sample, height_m)), Some(prep)) = (
             self.joint.as_mut(),
             self.joint_crlb.as_mut(),
@@ -698,12 +709,13 @@ impl Calibrator {
                 .iter()
                 .map(|m| {
                     let g = &self.geometry[m.radar_index];
+                    let noise = interpolation_variance_factor(m, reference_scan_s).sqrt();
                     JointCrlbRadar {
                         radar_index: m.radar_index,
                         site: g.plane,
                         site_height_m: g.geodetic.alt_m,
-                        sigma_range_m: g.sigma_range_m,
-                        sigma_azimuth_rad: g.sigma_azimuth_rad,
+                        sigma_range_m: g.sigma_range_m * noise,
+                        sigma_azimuth_rad: g.sigma_azimuth_rad * noise,
                     }
                 })
                 .collect();
@@ -719,6 +731,14 @@ impl Calibrator {
 }
 
 impl Calibrator {
+    /// The scan period of the sample's reference radar (its first member), seconds.
+    fn reference_scan_s(&self, s: &Sample) -> f64 {
+        s.members
+            .first()
+            .and_then(|r| self.geometry.get(r.radar_index))
+            .map_or(0.0, |g| g.scan_period_s)
+    }
+
     /// The joint estimator's sample: the model linearised at Q moved along its vertical to the
     /// reported pressure altitude converted by the configured atmosphere and corrected by the
     /// estimator's held atmosphere corrections (Q itself is at the pressure altitude, up to a
@@ -737,11 +757,15 @@ impl Calibrator {
         let linearised_m = converted_m + atmosphere_held[0] + atmosphere_held[1] * per_kelvin_m;
         let g = rp.q_surface.geodetic;
         let qj = SurfacePoint::new(g.lat_rad, g.lon_rad, linearised_m);
+        let reference_scan_s = self.reference_scan_s(s);
         let observations = s
             .members
             .iter()
             .map(|m| {
                 let site = &self.geometry[m.radar_index];
+                // An interpolated member's noise, as the plots it shares with the aircraft's
+                // other samples allow (crate::sync::interpolation_variance_factor).
+                let noise = interpolation_variance_factor(m, reference_scan_s).sqrt();
                 let m6 = m6_correction_rad(site, &qj.ecef, m.azimuth());
                 let (range_gradient, azimuth_gradient) = site.gradients_at_surface(&qj);
                 let (range_height_gradient, azimuth_height_gradient) = height_gradients(site, &qj);
@@ -753,8 +777,8 @@ impl Calibrator {
                     azimuth_residual_rad: -m6,
                     range_gradient,
                     azimuth_gradient,
-                    sigma_range_m: site.sigma_range_m,
-                    sigma_azimuth_rad: site.sigma_azimuth_rad,
+                    sigma_range_m: site.sigma_range_m * noise,
+                    sigma_azimuth_rad: site.sigma_azimuth_rad * noise,
                     slant_range_m: m.slant_range_m,
                     range_height_gradient,
                     azimuth_height_gradient,

@@ -201,10 +201,12 @@ fn gate_distance_m(
             continue;
         }
         let mut enu = last.enu_m;
-        if plots.len() >= 2 && last.t_ns > plots[0].t_ns {
-            let f = (t - last.t_ns) as f64 / (last.t_ns - plots[0].t_ns) as f64;
-            for (k, v) in enu.iter_mut().enumerate() {
-                *v += f * (last.enu_m[k] - plots[0].enu_m[k]);
+        if let Some(prev) = plots.len().checked_sub(2).map(|i| plots[i]) {
+            if last.t_ns > prev.t_ns {
+                let f = (t - last.t_ns) as f64 / (last.t_ns - prev.t_ns) as f64;
+                for (k, v) in enu.iter_mut().enumerate() {
+                    *v += f * (last.enu_m[k] - prev.enu_m[k]);
+                }
             }
         }
         let predicted = site.frame.ecef_from_enu(&Enu {
@@ -232,6 +234,25 @@ pub fn interpolate(
     after: &TrackPlot,
     t_ns: i64,
 ) -> Option<InterpolatedMeasurement> {
+    interpolate_on_arc(before, after, t_ns, None)
+}
+
+/// As [`interpolate`], along a curved path: with the aircraft's horizontal acceleration
+/// `accel_mps2` (east, north, m/s², [`track_acceleration`]) the straight chord is moved by
+/// the path's deviation from it,
+///
+///   p(t) = p₁ + α (p₂ − p₁) − a (t − t₁)(t₂ − t)/2,
+///
+/// exact for a constant acceleration and, for a constant-rate turn (|a| = v ω), to within
+/// a's turn over the gap: the chord of a 3°/s turn at 200 m/s misses the arc by
+/// v ω Δt²/8 = 10.5 m over 4 s, the arc by 0.5 m (`a_turn_is_interpolated_along_the_arc`,
+/// tests/sync.rs). Without an acceleration, the chord.
+pub fn interpolate_on_arc(
+    before: &TrackPlot,
+    after: &TrackPlot,
+    t_ns: i64,
+    accel_mps2: Option<[f64; 2]>,
+) -> Option<InterpolatedMeasurement> {
     if !(before.t_ns <= t_ns && t_ns <= after.t_ns) {
         return None;
     }
@@ -242,15 +263,117 @@ pub fn interpolate(
         0.0
     };
     let lerp = |k: usize| before.enu_m[k] + alpha * (after.enu_m[k] - before.enu_m[k]);
+    let (mut east, mut north) = (lerp(0), lerp(1));
+    if let Some(a) = accel_mps2.filter(|a| a[0].is_finite() && a[1].is_finite()) {
+        let k = 0.5 * ((t_ns - before.t_ns) as f64 * 1e-9) * ((after.t_ns - t_ns) as f64 * 1e-9);
+        east -= a[0] * k;
+        north -= a[1] * k;
+    }
     let polar = polar_from_enu(&Enu {
-        east_m: lerp(0),
-        north_m: lerp(1),
+        east_m: east,
+        north_m: north,
         up_m: lerp(2),
     });
     Some(InterpolatedMeasurement {
         slant_range_m: polar.slant_range_m,
         azimuth: polar.azimuth,
     })
+}
+
+/// Plots of the interpolated radar the arc's acceleration is fitted to: up to this many on
+/// each side of the interpolated interval (its two ends included), as many on each side, at
+/// least [`ARC_PLOTS_MIN_SIDE`].
+pub const ARC_PLOTS_SIDE: usize = 3;
+pub const ARC_PLOTS_MIN_SIDE: usize = 2;
+
+/// The horizontal acceleration (east, north, m/s²) of the least-squares quadratic through
+/// `plots` (one radar's consecutive plots of one aircraft, in its frame, oldest first), or
+/// `None` with fewer than three plots or a degenerate spread of times.
+///
+/// Why the plots on both sides of the interval, and this many: a fit's acceleration is the
+/// path's at the plots' mean time; from plots before the interval only it lags, and in a turn
+/// points elsewhere by ω times the lag (0.3 rad for five 4 s plots at 3°/s: a third of the
+/// chord's error left). Centred on the interval there is no lag. The noise: the acceleration
+/// of a quadratic through n plots T apart has σ_a² = 720 σ² / (T⁴ n (n² − 1)(n² − 4)) per axis
+/// (σ the plot's position noise), and the correction shares the interval's two plots, so the
+/// interpolated value's variance at mid-gap grows from the chord's 0.5 σ² by 28 % with four
+/// plots and 7.5 % with six (about 4 % averaged over the interval). The acceleration is used
+/// as it is, never through products of noisy fits (a turn rate times a velocity fitted to the
+/// same plots has a mean error along the track, which the time offsets absorb: measured, 5 SE).
+pub fn track_acceleration(plots: &[TrackPlot]) -> Option<[f64; 2]> {
+    let n = plots.len();
+    if n < 3 {
+        return None;
+    }
+    let t0 = plots[n - 1].t_ns;
+    let ts: Vec<f64> = plots.iter().map(|p| (p.t_ns - t0) as f64 * 1e-9).collect();
+    let tm = ts.iter().sum::<f64>() / n as f64;
+    // Normal equations of e(t) = c₀ + c₁ τ + c₂ τ², τ = t − t̄ (centred for conditioning).
+    let mut m = [[0.0f64; 3]; 3];
+    let mut rhs = [[0.0f64; 3]; 2];
+    for (p, &t) in plots.iter().zip(&ts) {
+        let tau = t - tm;
+        let basis = [1.0, tau, tau * tau];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += basis[i] * basis[j];
+            }
+            for (axis, r) in rhs.iter_mut().enumerate() {
+                r[i] += basis[i] * p.enu_m[axis];
+            }
+        }
+    }
+    let det = |a: &[[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let d = det(&m);
+    // Scale-free test: the determinant against the product of the diagonal.
+    if !(d.abs() > 1e-9 * m[0][0] * m[1][1] * m[2][2]) {
+        return None;
+    }
+    // Cramer's rule for c₂: the third column replaced by the right-hand side.
+    let accel = |r: &[f64; 3]| {
+        let mut a = m;
+        for i in 0..3 {
+            a[i][2] = r[i];
+        }
+        2.0 * det(&a) / d
+    };
+    let out = [accel(&rhs[0]), accel(&rhs[1])];
+    (out[0].is_finite() && out[1].is_finite()).then_some(out)
+}
+
+/// The noise variance of an interpolated measurement relative to the radar's σ², as the
+/// joint estimator and its bound take it, with d = T_ref/Δt (T_ref the sample's reference
+/// radar's scan period, Δt the interpolation's gap):
+///
+///   f = 2/3 + (2 − d)³/3 for 1 ≤ d ≤ 2,   2/3 for d ≥ 2,   1 for d ≤ 1 (and not interpolated).
+///
+/// Why not each sample's own (1 − α)² + α²: consecutive samples of an aircraft share the
+/// interpolated radar's plots, so their noise is correlated, and what a slowly varying
+/// parameter learns from them is what the plots hold, weighted as the interpolations weigh
+/// them. Each plot enters the samples within a gap of it with the hat weight 1 − |t − tⱼ|/Δt;
+/// with the samples' phase uniform, the variance of the mean of K samples is f σ²/K, f the
+/// mean square of a plot's total weight over its mean (the two hats of neighbouring samples
+/// overlap by (2 − d)³/6 when d < 2; beyond, the samples are independent and f is the mean of
+/// (1 − α)² + α², 2/3). Measured (tests/joint.rs,
+/// `interpolated_noise_variance_factor_matches_a_monte_carlo`, 4000 runs): 4 s plots to 5 s
+/// samples 0.825 (f 0.807), to 4.5 s 0.910 (0.890), 3 s to 5 s 0.666 (0.679), where the
+/// nominal σ² said 1: the fastest radar's σ was 10 % too large (NEES 0.66–0.71).
+pub fn interpolation_variance_factor(member: &SampleMeasurement, reference_scan_s: f64) -> f64 {
+    if !member.interpolated || !(reference_scan_s > 0.0) || !(member.gap_s > 0.0) {
+        return 1.0;
+    }
+    let d = reference_scan_s / member.gap_s;
+    if d <= 1.0 {
+        1.0
+    } else if d >= 2.0 {
+        2.0 / 3.0
+    } else {
+        2.0 / 3.0 + (2.0 - d).powi(3) / 3.0
+    }
 }
 
 /// Counters of the synchronizer.
@@ -266,6 +389,10 @@ pub struct SyncStats {
     pub plots_ambiguous: u64,
     /// Measurements interpolated to a reference time.
     pub interpolations: u64,
+    /// Of the interpolations, those along the arc of the radar's plots on both sides
+    /// ([`interpolate_on_arc`]); the others are chords.
+    #[serde(default)]
+    pub interpolations_on_arc: u64,
     /// Measurements taken as they are (same time as the reference).
     pub simultaneous: u64,
     /// A radar's next plot came more than the maximum gap after its previous one.
@@ -315,6 +442,39 @@ struct Pending {
     /// How many of `velocity_plots` are after the reference plot.
     #[serde(default)]
     velocity_after: u8,
+    /// The interpolated members' arcs waiting for plots after their intervals.
+    #[serde(default)]
+    arcs: Vec<ArcWait>,
+}
+
+/// An interpolated member of a waiting sample whose arc ([`interpolate_on_arc`]) waits for
+/// the interpolated radar's plots after the interval: its plots so far, oldest first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct ArcWait {
+    radar_index: usize,
+    /// How many of `plots` are before the interval (the last of them its start).
+    before_count: u8,
+    plots: Vec<TrackPlot>,
+    /// No further plot can join (a gap, or enough of them).
+    closed: bool,
+}
+
+impl ArcWait {
+    fn after_count(&self) -> usize {
+        self.plots.len() - usize::from(self.before_count)
+    }
+
+    /// The interval's acceleration, when enough plots on each side came: fitted to as many on
+    /// each side (an unequal count puts the fit's mean time, where its acceleration is the
+    /// path's, off the interval: half a scan, 0.1 rad of a 3°/s turn, a fifth of the chord's
+    /// error left).
+    fn acceleration(&self) -> Option<[f64; 2]> {
+        let before = usize::from(self.before_count);
+        let side = before.min(self.after_count());
+        (side >= ARC_PLOTS_MIN_SIDE)
+            .then(|| track_acceleration(&self.plots[before - side..before + side]))
+            .flatten()
+    }
 }
 
 /// Plots of the reference radar after the reference plot its velocity waits for.
@@ -323,7 +483,9 @@ const VELOCITY_PLOTS_AFTER: u8 = 2;
 impl Pending {
     /// Waiting neither for another radar nor for the reference radar's next plots.
     fn complete(&self) -> bool {
-        self.waiting.is_empty() && self.velocity_after >= VELOCITY_PLOTS_AFTER
+        self.waiting.is_empty()
+            && self.velocity_after >= VELOCITY_PLOTS_AFTER
+            && self.arcs.iter().all(|a| a.closed)
     }
 }
 
@@ -391,7 +553,8 @@ fn fitted_velocity(site: &SiteGeometry, plots: &[TrackPlot]) -> Option<([f64; 3]
 /// What the synchronizer keeps of one aircraft.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct AircraftTrack {
-    /// Per radar index, the last two plots, oldest first.
+    /// Per radar index, the last [`PLOTS_KEPT`] plots, oldest first (the last two predict
+    /// the next; all of them begin an arc, [`ArcWait`]).
     per_radar: Vec<VecDeque<TrackPlot>>,
     pending: Vec<Pending>,
     last_seen_ns: i64,
@@ -416,7 +579,9 @@ impl AircraftTrack {
 
 /// Mode 3/A codes shared by many aircraft (conspicuity / VFR / not assigned).
 const NON_DISCRETE_3A: [u16; 4] = [0o0000, 0o1200, 0o2000, 0o7000];
-const PLOTS_KEPT: usize = 2;
+const PLOTS_KEPT: usize = ARC_PLOTS_SIDE;
+/// Plots of the reference radar before the reference plot its velocity is fitted to.
+const VELOCITY_PLOTS_BEFORE: usize = 2;
 
 /// Forms synchronized samples from plots (see the module documentation).
 /// Serialisable: it is part of the calibrator's persisted state.
@@ -751,10 +916,13 @@ impl Synchronizer {
         // The radar's plots before this one (chained within the gap): the velocity's, should
         // this plot be a reference.
         let history = &track.per_radar[radar];
-        let mut velocity_before: Vec<TrackPlot> = Vec::with_capacity(PLOTS_KEPT);
+        let mut velocity_before: Vec<TrackPlot> = Vec::with_capacity(VELOCITY_PLOTS_BEFORE);
         let mut next_t = tp.t_ns;
         for p in history.iter().rev() {
-            if next_t - p.t_ns > velocity_gap || p.t_ns >= next_t {
+            if next_t - p.t_ns > velocity_gap
+                || p.t_ns >= next_t
+                || velocity_before.len() >= VELOCITY_PLOTS_BEFORE
+            {
                 break;
             }
             velocity_before.insert(0, *p);
@@ -784,6 +952,22 @@ impl Synchronizer {
                 p.velocity_after = VELOCITY_PLOTS_AFTER;
             }
         }
+        // This plot continues the arcs of the samples this radar was interpolated in.
+        for p in track.pending.iter_mut() {
+            for arc in p
+                .arcs
+                .iter_mut()
+                .filter(|a| a.radar_index == radar && !a.closed)
+            {
+                let last = arc.plots.last().map_or(i64::MIN, |l| l.t_ns);
+                if tp.t_ns > last && tp.t_ns - last <= gap {
+                    arc.plots.push(tp);
+                    arc.closed = arc.after_count() >= ARC_PLOTS_SIDE;
+                } else {
+                    arc.closed = true;
+                }
+            }
+        }
         match cfg.mode {
             SyncMode::Interpolate => {
                 let prev = track.per_radar[radar].back().copied();
@@ -804,6 +988,37 @@ impl Synchronizer {
                         Some(before) => {
                             if let Some(m) = interpolate(&before, &tp, p.t_ns) {
                                 stats.interpolations += 1;
+                                // The chord for now; the arc once the plots after it came
+                                // (`finish`).
+                                let mut plots: Vec<TrackPlot> =
+                                    Vec::with_capacity(2 * ARC_PLOTS_SIDE);
+                                let history = &track.per_radar[radar];
+                                for q in history.iter().rev() {
+                                    let next = plots.last().map_or(tp.t_ns, |l| l.t_ns);
+                                    if plots.len() >= ARC_PLOTS_SIDE
+                                        || q.t_ns >= next
+                                        || next - q.t_ns > gap
+                                    {
+                                        break;
+                                    }
+                                    plots.push(*q);
+                                }
+                                plots.reverse();
+                                let before_count = plots.len() as u8;
+                                plots.push(tp);
+                                let closed = usize::from(before_count) < ARC_PLOTS_MIN_SIDE;
+                                if !closed {
+                                    // The arc waits for the radar's next plots, a gap each.
+                                    p.deadline_ns = p
+                                        .deadline_ns
+                                        .max(tp.t_ns + (ARC_PLOTS_SIDE as i64 - 1) * gap);
+                                }
+                                p.arcs.push(ArcWait {
+                                    radar_index: radar,
+                                    before_count,
+                                    plots,
+                                    closed,
+                                });
                                 p.collected.push(SampleMeasurement {
                                     radar_index: radar,
                                     slant_range_m: m.slant_range_m,
@@ -874,6 +1089,7 @@ impl Synchronizer {
                             velocity_covariance_enu: backward.map(|b| b.1),
                             velocity_plots: velocity_before,
                             velocity_after: 0,
+                            arcs: Vec::new(),
                         });
                     }
                 }
@@ -903,6 +1119,7 @@ impl Synchronizer {
                         velocity_covariance_enu: backward.map(|b| b.1),
                         velocity_plots: velocity_before,
                         velocity_after: VELOCITY_PLOTS_AFTER,
+                        arcs: Vec::new(),
                     }),
                 }
                 push_plot(&mut track.per_radar[radar], tp);
@@ -1007,6 +1224,28 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
     let velocity = p.velocity_ecef_mps;
     if velocity.is_none() {
         stats.samples_without_velocity += 1;
+    }
+    // The interpolated members along their arcs, where the plots on both sides came.
+    for arc in &p.arcs {
+        let Some(accel) = arc.acceleration() else {
+            continue;
+        };
+        let b = usize::from(arc.before_count);
+        let (Some(before), Some(after)) = (arc.plots.get(b - 1), arc.plots.get(b)) else {
+            continue;
+        };
+        let Some(m) = interpolate_on_arc(before, after, p.t_ns, Some(accel)) else {
+            continue;
+        };
+        if let Some(c) = p
+            .collected
+            .iter_mut()
+            .find(|c| c.radar_index == arc.radar_index && c.interpolated)
+        {
+            c.slant_range_m = m.slant_range_m;
+            c.azimuth_rad = m.azimuth.radians();
+            stats.interpolations_on_arc += 1;
+        }
     }
     p.collected.sort_by(|a, b| {
         a.gap_s

@@ -888,3 +888,240 @@ fn the_height_nuisance_costs_little() {
         "the nuisance costs the azimuth at most 5 %: ×{worst_default:.3}"
     );
 }
+
+/// The azimuth-only bound on the joint bound's samples (`azimuth_only_sigmas`: the azimuth
+/// block of the same information) is, for one sample of two radars with the height known,
+/// the closed form of docs/method.md ("What one sample is worth"): σ_θ² + (σ_r2² + cos²γ
+/// σ_r1²)/(r₁² sin²γ), 0.095° for σ_θ = 0.08°, σ_r = 70 m, r₁ = 100 km, γ = 60°, while the
+/// joint azimuth of that one sample (range offsets estimated too) is unobservable.
+#[test]
+fn the_azimuth_only_bound_of_one_two_radar_sample_is_the_closed_form() {
+    let (st, sr) = (0.08_f64.to_radians(), 70.0);
+    let r1 = 100_000.0;
+    let gamma = 60_f64.to_radians();
+    let r2 = 80_000.0;
+    let target = PlaneXy { x_m: 0.0, y_m: r1 };
+    let dir = std::f64::consts::PI - gamma;
+    let site2 = PlaneXy {
+        x_m: r2 * dir.sin(),
+        y_m: r1 + r2 * dir.cos(),
+    };
+    let radar = |i: usize, site: PlaneXy| JointCrlbRadar {
+        radar_index: i,
+        site,
+        site_height_m: 0.0,
+        sigma_range_m: sr,
+        sigma_azimuth_rad: st,
+    };
+    // A low aircraft (the tangent plane's drop at 100 km, so that it is level with radar 1):
+    // slant and ground range agree to 10⁻⁸.
+    let tgt = JointCrlbTarget {
+        position: target,
+        height_m: r1 * r1 / (2.0 * MEAN_EARTH_RADIUS_M),
+        velocity_mps: None,
+        height_sigma_m: None,
+        height_per_kelvin_m: 0.0,
+        aircraft: None,
+        t_ns: 0,
+    };
+    let layout = JointLayout {
+        range_offset: true,
+        range_gain: false,
+        time_offset: false,
+        atmosphere: false,
+    };
+    let mut bound = JointCrlbAccumulator::new(2, layout);
+    bound.update(
+        &tgt,
+        &[radar(0, PlaneXy { x_m: 0.0, y_m: 0.0 }), radar(1, site2)],
+    );
+    let got = bound.azimuth_only_sigmas(RCOND)[0].unwrap();
+    let want = (st * st
+        + (sr * sr + gamma.cos().powi(2) * sr * sr) / (r1 * r1 * gamma.sin().powi(2)))
+    .sqrt();
+    println!(
+        "azimuth-only bound {:.6}°, closed form {:.6}°",
+        got.to_degrees(),
+        want.to_degrees()
+    );
+    assert!((got / want - 1.0).abs() < 1e-4, "{got} {want}");
+    assert!((got.to_degrees() - 0.095).abs() < 0.0005);
+    // With the range offsets unknown one sample cannot give the azimuths.
+    assert!(bound.sigmas(RCOND)[0][0].is_none());
+}
+
+/// The joint bound and the azimuth-only bound against a brute-force Fisher matrix of the same
+/// samples: every aircraft position and every parameter stacked in one matrix (the Jacobian by
+/// central differences of the exact measurement model), inverted whole, and the azimuth-only
+/// one with only the positions besides the azimuths. Three radars, 40 aircraft, azimuth and
+/// range offsets estimated: the price σ_joint/σ_azimuth-only is the known ratio of the two
+/// inverses, computed here independently of the accumulator's per-sample elimination.
+#[test]
+fn the_joint_and_azimuth_only_bounds_match_a_brute_force_fisher_matrix() {
+    use nalgebra::DMatrix;
+    let sites = three_sites();
+    let layout = JointLayout {
+        range_offset: true,
+        range_gain: false,
+        time_offset: false,
+        atmosphere: false,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let aircraft: Vec<[f64; 3]> = (0..40)
+        .map(|_| {
+            [
+                rng.random_range(-20_000.0..140_000.0),
+                rng.random_range(-40_000.0..130_000.0),
+                rng.random_range(3000.0..11000.0),
+            ]
+        })
+        .collect();
+    let mut bound = JointCrlbAccumulator::new(3, layout);
+    for p in &aircraft {
+        let target = JointCrlbTarget {
+            position: PlaneXy {
+                x_m: p[0],
+                y_m: p[1],
+            },
+            height_m: p[2],
+            velocity_mps: None,
+            height_sigma_m: None,
+            height_per_kelvin_m: 0.0,
+            aircraft: None,
+            t_ns: 0,
+        };
+        let radars: Vec<JointCrlbRadar> = sites
+            .iter()
+            .enumerate()
+            .map(|(i, s)| JointCrlbRadar {
+                radar_index: i,
+                site: PlaneXy {
+                    x_m: s.xyh[0],
+                    y_m: s.xyh[1],
+                },
+                site_height_m: s.xyh[2],
+                sigma_range_m: s.sigma_range_m,
+                sigma_azimuth_rad: s.sigma_azimuth_rad,
+            })
+            .collect();
+        bound.update(&target, &radars);
+    }
+    // Unknowns: (x, y) per aircraft, then per radar (azimuth bias, range offset).
+    let k = aircraft.len();
+    let n = 2 * k + 2 * sites.len();
+    let rows = 2 * sites.len() * k;
+    let mut h = DMatrix::<f64>::zeros(rows, n);
+    let mut w = vec![0.0; rows];
+    for (a, p) in aircraft.iter().enumerate() {
+        for (i, s) in sites.iter().enumerate() {
+            let (rr, ra) = (2 * (a * sites.len() + i), 2 * (a * sites.len() + i) + 1);
+            let step = 1.0;
+            for c in 0..2 {
+                let (mut hi, mut lo) = (*p, *p);
+                hi[c] += step;
+                lo[c] -= step;
+                let (ph, pl) = (polar(s, hi), polar(s, lo));
+                h[(rr, 2 * a + c)] = (ph.0 - pl.0) / (2.0 * step);
+                h[(ra, 2 * a + c)] = (ph.1 - pl.1) / (2.0 * step);
+            }
+            h[(ra, 2 * k + 2 * i)] = 1.0;
+            h[(rr, 2 * k + 2 * i + 1)] = 1.0;
+            w[rr] = 1.0 / (s.sigma_range_m * s.sigma_range_m);
+            w[ra] = 1.0 / (s.sigma_azimuth_rad * s.sigma_azimuth_rad);
+        }
+    }
+    let wh = DMatrix::from_fn(rows, n, |r, c| w[r] * h[(r, c)]);
+    let fisher = h.transpose() * wh;
+    let full = fisher.clone().try_inverse().expect("observable");
+    // Azimuth-only: the range offsets known (their rows and columns dropped).
+    let keep: Vec<usize> = (0..2 * k)
+        .chain((0..sites.len()).map(|i| 2 * k + 2 * i))
+        .collect();
+    let reduced = DMatrix::from_fn(keep.len(), keep.len(), |r, c| fisher[(keep[r], keep[c])]);
+    let reduced_inv = reduced.try_inverse().expect("observable");
+    let joint = bound.sigmas(RCOND);
+    let only = bound.azimuth_only_sigmas(RCOND);
+    for i in 0..sites.len() {
+        let want_joint = full[(2 * k + 2 * i, 2 * k + 2 * i)].sqrt();
+        let want_offset = full[(2 * k + 2 * i + 1, 2 * k + 2 * i + 1)].sqrt();
+        let want_only = reduced_inv[(2 * k + i, 2 * k + i)].sqrt();
+        let (got_joint, got_only) = (joint[i][0].unwrap(), only[i].unwrap());
+        let got_offset = joint[i][1].unwrap();
+        println!(
+            "radar {i}: σ az joint {:.6}° (brute force {:.6}°), az-only {:.6}° ({:.6}°), price {:.3} ({:.3}); range offset {got_offset:.3} m ({want_offset:.3} m)",
+            got_joint.to_degrees(),
+            want_joint.to_degrees(),
+            got_only.to_degrees(),
+            want_only.to_degrees(),
+            got_joint / got_only,
+            want_joint / want_only
+        );
+        assert!((got_joint / want_joint - 1.0).abs() < 1e-5, "radar {i}");
+        assert!((got_only / want_only - 1.0).abs() < 1e-5, "radar {i}");
+        assert!((got_offset / want_offset - 1.0).abs() < 1e-5, "radar {i}");
+        // Estimating the range offsets costs the azimuths something, not everything.
+        assert!(got_joint / got_only > 1.0 && got_joint / got_only < 2.0);
+    }
+}
+
+/// The variance the joint estimator gives an interpolated measurement
+/// (`interpolation_variance_factor`) is what a constant parameter learns from the
+/// interpolations, shared plots and all: a Monte Carlo of a radar whose plots (σ = 1) are
+/// interpolated to the reference times of a slower one; the variance of the mean of K
+/// interpolated values against f/K (1/K the nominal model; each sample's own (1 − α)² + α²
+/// taken as independent, about 0.66/K, would claim too little).
+#[test]
+fn interpolated_noise_variance_factor_matches_a_monte_carlo() {
+    use boresight_calibrator::sync::{interpolation_variance_factor, SampleMeasurement};
+    let member = |gap_s: f64| SampleMeasurement {
+        radar_index: 0,
+        slant_range_m: 1e5,
+        azimuth_rad: 0.0,
+        interpolated: true,
+        gap_s,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    for (t_int, t_ref) in [(4.0, 5.0), (4.0, 4.5), (3.0, 5.0), (5.0, 5.0), (2.0, 5.0)] {
+        let factor = interpolation_variance_factor(&member(t_int), t_ref);
+        let (runs, samples) = (4000, 120);
+        let (mut sum2, mut own) = (0.0, 0.0);
+        for run in 0..runs {
+            let phase = rng.random_range(0.0..t_int);
+            let plots: Vec<f64> = (0..(samples as f64 * t_ref / t_int) as usize + 3)
+                .map(|_| normal.sample(&mut rng))
+                .collect();
+            let mut mean = 0.0;
+            for s in 0..samples {
+                let t = phase + t_int + s as f64 * t_ref;
+                let j = (t / t_int).floor() as usize;
+                let alpha = t / t_int - j as f64;
+                mean += ((1.0 - alpha) * plots[j] + alpha * plots[j + 1]) / samples as f64;
+                if run == 0 {
+                    own += ((1.0 - alpha).powi(2) + alpha * alpha) / samples as f64;
+                }
+            }
+            sum2 += mean * mean;
+        }
+        let var_k = sum2 / runs as f64 * samples as f64;
+        println!(
+            "plots {t_int} s to {t_ref} s: var of the mean × K = {var_k:.3}, factor {factor:.3}, per-sample (1−α)²+α² {own:.3}"
+        );
+        // 4000 runs: the variance's relative standard error is 2.2 %.
+        assert!((var_k / factor - 1.0).abs() < 0.08, "{t_int} {t_ref}");
+    }
+    // A measurement as it is, and the floor of a much faster radar.
+    assert_eq!(
+        interpolation_variance_factor(
+            &SampleMeasurement {
+                interpolated: false,
+                gap_s: 0.0,
+                ..member(0.0)
+            },
+            5.0
+        ),
+        1.0
+    );
+    assert_eq!(interpolation_variance_factor(&member(1.0), 12.0), 2.0 / 3.0);
+    assert!((interpolation_variance_factor(&member(4.0), 5.0) - 0.807_291_7).abs() < 1e-6);
+}

@@ -288,3 +288,88 @@ fn a_mode_3a_code_names_an_aircraft_only_within_the_gate() {
         assert!(member_spread_m(&sites, smp) < 5.0, "{smp:?}");
     }
 }
+
+/// A constant-rate turn (3°/s at 200 m/s, the simulator's fastest): the interpolated radar's
+/// measurement follows the arc (crate::sync::interpolate_on_arc with the acceleration of its
+/// plots on both sides of the interval), not the chord, which misses it by up to
+/// v ω Δt²/8 = 10.5 m over the 4 s scan.
+#[test]
+fn a_turn_is_interpolated_along_the_arc() {
+    let mut s = scenario(Some(0x40_0001), None);
+    s.aircraft[0].turn_rate_rad_s = 3f64.to_radians();
+    let sites = geometry(&s);
+    let (samples, stats) = run(&sites, &s.plots(1));
+    assert_eq!(stats.plots_off_track + stats.plots_same_scan, 0);
+    let ac = &s.aircraft[0];
+    let (mut worst_arc, mut interpolated) = (0.0f64, 0);
+    for smp in &samples {
+        let t_s = (smp.t_ns - T0_NS) as f64 * 1e-9;
+        // The arc needs two plots of the interpolated radar before the interval: from the
+        // third scan on; and two after it: not the last 8 s.
+        if !(12.0..110.0).contains(&t_s) {
+            continue;
+        }
+        let truth = position(ac, t_s);
+        for m in smp.members.iter().filter(|m| m.interpolated) {
+            let site = &sites[m.radar_index];
+            let p = site
+                .position_at_altitude(m.slant_range_m, m.azimuth(), smp.altitude_m)
+                .expect("reachable");
+            worst_arc = worst_arc.max(p.distance_m(&truth));
+            interpolated += 1;
+        }
+    }
+    assert!(interpolated >= 15, "{interpolated} interpolations");
+    assert!(stats.interpolations_on_arc >= interpolated as u64);
+    println!(
+        "turn 3°/s, 200 m/s, 4 s radar: worst interpolation error on the arc {worst_arc:.3} m"
+    );
+    assert!(worst_arc < 1.0, "{worst_arc} m");
+}
+
+/// The quadratic's acceleration of plots on a circle is the centripetal one at their mean
+/// time, v²/R toward the centre (either way round); on a straight line zero; two plots give
+/// none.
+#[test]
+fn the_arc_acceleration_of_plots_on_a_circle_is_centripetal() {
+    use boresight_calibrator::sync::{track_acceleration, TrackPlot};
+    let v = 200.0f64;
+    let centre = [30_000.0, 50_000.0];
+    let position = |t_s: f64, w: f64| {
+        let radius = v / w.abs();
+        let phase = 0.3 + w * t_s;
+        [
+            centre[0] + radius * phase.cos(),
+            centre[1] + radius * phase.sin(),
+        ]
+    };
+    let plot = |t_s: f64, w: f64| {
+        let p = position(t_s, w);
+        TrackPlot {
+            t_ns: (t_s * 1e9) as i64,
+            slant_range_m: 0.0,
+            azimuth_rad: 0.0,
+            altitude_m: 9000.0,
+            enu_m: [p[0], p[1], 9000.0],
+        }
+    };
+    let times = [0.0, 4.0, 8.0, 12.0, 16.0, 20.0];
+    for w in [3f64.to_radians(), -0.75f64.to_radians()] {
+        let plots: Vec<TrackPlot> = times.iter().map(|&t| plot(t, w)).collect();
+        let a = track_acceleration(&plots).unwrap();
+        let mid = position(10.0, w);
+        let want = [(centre[0] - mid[0]) * w * w, (centre[1] - mid[1]) * w * w];
+        let err = (a[0] - want[0]).hypot(a[1] - want[1]);
+        // A quadratic's constant acceleration for a turning one: 2.5 % short over 20 s at 3°/s.
+        assert!(err < 0.04 * v * w.abs(), "{a:?} {want:?}");
+        assert!(track_acceleration(&plots[..2]).is_none());
+    }
+    let line: Vec<TrackPlot> = (0..5)
+        .map(|k| TrackPlot {
+            enu_m: [1000.0 + 800.0 * k as f64, 20.0 * k as f64, 9000.0],
+            ..plot(4.0 * k as f64, 1.0)
+        })
+        .collect();
+    let a = track_acceleration(&line).unwrap();
+    assert!(a[0].abs() < 1e-6 && a[1].abs() < 1e-6, "{a:?}");
+}
