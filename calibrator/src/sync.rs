@@ -29,7 +29,11 @@
 //!   that radar's slant range and azimuth. The radar's alignment error is a rotation
 //!   about its own vertical, which commutes with interpolation in its own frame, so
 //!   the interpolated azimuth carries exactly the radar's bias. Range and azimuth are
-//!   never interpolated separately;
+//!   never interpolated separately. Across a turn the chord is moved onto the arc by the
+//!   acceleration of the radar's plots on both sides of the interval
+//!   ([`interpolate_on_arc`], [`track_acceleration`]; the sample waits for those plots, at
+//!   most two gaps), and the joint estimator takes the member's noise as the plots it shares
+//!   with the aircraft's other samples allow ([`interpolation_variance_factor`]);
 //! - the two plots may be at most [`SyncConfig::max_gap_scans`] scans of that
 //!   radar apart; the sample waits for the radar's next plot at most that long and
 //!   then goes ahead without it;
