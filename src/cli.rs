@@ -114,8 +114,9 @@ struct PublisherArgs {
     /// The radar's id in the scenario.
     #[arg(long)]
     radar: u16,
-    /// Plot subscribers (calibrator, integrator, ...) to wait for before publishing.
-    #[arg(long, default_value_t = 1)]
+    /// Plot subscribers (calibrator, integrator, ...) to wait for before publishing
+    /// (default: the calibrator and the integrator every deployment runs, 2).
+    #[arg(long, default_value_t = IMPLIED_CONSUMERS)]
     wait_subscribers: usize,
     /// How long to wait for them, seconds.
     #[arg(long, default_value_t = 30.0)]
@@ -168,8 +169,10 @@ struct IntegratorArgs {
     #[command(flatten)]
     common: Common,
     /// live: each plot on arrival (lowest latency); deterministic: behind the watermarks.
-    #[arg(long, value_enum, default_value_t = IntegratorMode::Live)]
-    mode: IntegratorMode,
+    /// Default: deterministic for recordings and unpaced scenarios (a replay), live for
+    /// live feeds and paced scenarios (as `run`/`demo` choose).
+    #[arg(long, value_enum)]
+    mode: Option<IntegratorMode>,
     /// The fusion configuration: corrected + tight gate (the product), or a baseline.
     #[arg(long, value_enum, default_value_t = FusionArg::CorrectedTightGate)]
     fusion: FusionArg,
@@ -323,6 +326,30 @@ fn radars_of(
             let s = load(&common.scenario)?;
             Ok((s.sites(), s.origin))
         }
+    }
+}
+
+/// Plot consumers a deployment (or a demo) always runs: the calibrator and the integrator;
+/// a hand-started publisher waits for both, or one of them misses the radar's first plots.
+const IMPLIED_CONSUMERS: usize = 2;
+
+/// Whether the radars of `common` replay unpaced: a deployment's `[integrator] mode`, else
+/// all sources recorded; a scenario with `speed = 0`. `None`: the deployment says `live`.
+fn is_replay(common: &Common) -> anyhow::Result<Option<bool>> {
+    match &common.config {
+        Some(path) => {
+            let d = boresight_scenario::deployment::Deployment::from_file(path)?;
+            Ok(match d.integrator.mode.as_deref() {
+                Some("deterministic") => Some(true),
+                Some(_) => None,
+                None => Some(d.radars.iter().all(|r| {
+                    boresight_publisher::source::SourceSpec::parse(&r.source)
+                        .map(|s| s.is_recorded())
+                        .unwrap_or(false)
+                })),
+            })
+        }
+        None => Ok(Some(load(&common.scenario)?.speed <= 0.0)),
     }
 }
 
@@ -544,6 +571,17 @@ fn integrator(args: IntegratorArgs) -> anyhow::Result<ExitCode> {
         wait_timeout_s,
     } = args;
     let (sites, origin) = radars_of(&common)?;
+    let replay = is_replay(&common)?;
+    let mode = match (mode, replay) {
+        (Some(m), _) => m,
+        (None, Some(true)) => IntegratorMode::Deterministic,
+        (None, _) => IntegratorMode::Live,
+    };
+    if mode == IntegratorMode::Live && replay == Some(true) {
+        // Recordings replay as fast as they are read, each radar minutes of measurement time
+        // from the others: live delivery would reject most of them as time jumps.
+        eprintln!("integrator: warning: --mode live on recordings (or an unpaced scenario): plots arrive out of time order and are rejected as time_jump; --mode deterministic orders them behind the watermarks");
+    }
     let mut cfg = boresight_integrator::IntegratorRoleConfig::new(&common.prefix, sites, origin);
     cfg.wait_target_subscribers = wait_target_subscribers;
     cfg.wait_timeout = seconds("wait-timeout-s", wait_timeout_s, 0.0)?;

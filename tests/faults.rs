@@ -937,3 +937,366 @@ fn the_deployment_s_state_dir_keeps_the_state_across_runs_and_a_restart_continue
         "samples continue from {samples_first}: {cal}"
     );
 }
+
+// ---------------------------------------------------------------- shared memory is data
+
+/// Sends one batch with the header the caller gives (a forger's: any sequence, total or
+/// flags), and wakes the consumers.
+fn send_forged(
+    publisher: &boresight_wire::services::PlotPublisher,
+    notifier: &boresight_wire::services::Notifier,
+    header: boresight_wire::PlotBatchHeader,
+    plots: &[boresight_wire::Plot],
+) {
+    let mut sample = publisher
+        .loan_slice_uninit(plots.len())
+        .expect("loan a batch");
+    *sample.user_header_mut() = header;
+    let sample = sample.write_from_fn(|i| plots[i]);
+    sample.send().expect("send the forged batch");
+    notifier.notify().expect("notify");
+}
+
+/// One correction table (every radar's entry at `epoch`), converged at `c_rad` (radar 1's
+/// entry at `radar1_rad`), σ = 1e-4 rad.
+fn send_table(
+    publisher: &boresight_wire::services::CorrectionPublisher,
+    notifier: &boresight_wire::services::Notifier,
+    epoch: u64,
+    radar1_rad: f64,
+) {
+    let table: Vec<boresight_wire::Correction> = [1u16, 2, 3]
+        .iter()
+        .map(|&id| boresight_wire::Correction {
+            epoch,
+            radar_id: id,
+            azimuth_correction_rad: if id == 1 { radar1_rad } else { 0.0 },
+            azimuth_sigma_rad: 1e-4,
+            state: boresight_wire::CorrectionState::Converged as u8,
+            samples_used: 100,
+            ..Default::default()
+        })
+        .collect();
+    let mut sample = publisher
+        .loan_slice_uninit(table.len())
+        .expect("loan a table");
+    *sample.user_header_mut() = boresight_wire::CorrectionHeader::new(
+        epoch,
+        boresight_wire::monotonic_ns(),
+        table.len() as u32,
+    );
+    let sample = sample.write_from_fn(|i| table[i]);
+    sample.send().expect("send the table");
+    notifier.notify().expect("notify");
+}
+
+/// A same-user process (this test) takes the publishers' and the calibrator's places on a
+/// run's services and writes values no genuine writer would: a published total of
+/// 999,999,997,417, a batch sequence of 2⁶², a plot sequence of 2⁶², an end of stream from a
+/// second publisher, a correction of 0.05 rad (~350 σ from the current one), an epoch of 2⁶²
+/// and an epoch that goes backwards. The integrator started by hand rejects and counts each,
+/// loses no genuine plot, and keeps every radar to the genuine end of its stream.
+#[test]
+fn forged_values_in_shared_memory_are_refused_counted_and_no_radar_is_lost() {
+    use boresight_wire::PlotBatchHeader;
+    use std::sync::atomic::{AtomicBool, AtomicU64};
+    use std::sync::Arc;
+    let dir = scratch("forge");
+    let pfx = prefix("forge");
+    let text = short_scenario(60.0, 10, 0.0);
+    let sc = write(&dir, "s.toml", &text);
+    let scenario =
+        boresight_scenario::Scenario::from_toml_str(&text, "forge scenario").expect("scenario");
+    let ids = scenario.radar_ids();
+    assert_eq!(ids, vec![1, 2, 3]);
+    let services = boresight_wire::Services::open(&pfx, "forger").expect("services");
+    let plot_services: Vec<_> = ids
+        .iter()
+        .map(|&id| services.plots(id).expect("plots service"))
+        .collect();
+    let integrator = spawn_quiet(&[
+        "integrator",
+        "--prefix",
+        &pfx,
+        "--scenario",
+        sc.to_str().unwrap(),
+        "--json",
+    ]);
+    let integrator = Collecting::new(integrator);
+    struct KillOnDrop(i32);
+    impl Drop for KillOnDrop {
+        fn drop(&mut self) {
+            // SAFETY: kill(2) on a process this test started (reaped by its Collecting).
+            unsafe { kill(self.0, 9) };
+        }
+    }
+    let guard = KillOnDrop(integrator.pid());
+    use iceoryx2::prelude::PortFactory;
+    for svc in &plot_services {
+        wait_for("the integrator's subscriber", 1, || {
+            svc.dynamic_config().number_of_subscribers()
+        });
+    }
+    let notifier = services
+        .notifier(&services.plots_event, "plots")
+        .expect("notifier");
+    let new_publisher = |k: usize| {
+        services
+            .plot_publisher(
+                &plot_services[k],
+                Arc::new(AtomicU64::new(0)),
+                Arc::new(AtomicBool::new(false)),
+            )
+            .expect("plot publisher")
+    };
+    // Corrections first (the integrator reads them before each batch): epoch 1, a jump of
+    // radar 1 to 0.05 rad, an epoch of 2⁶², a genuine epoch 2, epoch 1 again, a genuine 3.
+    let corrections = services.correction_publisher().expect("corrections");
+    let c_notifier = services
+        .notifier(&services.corrections_event, "corrections")
+        .expect("notifier");
+    for (epoch, radar1_rad) in [
+        (1, 0.0),
+        (2, 0.05),
+        (1 << 62, 0.0),
+        (2, 0.0),
+        (1, 0.0),
+        (3, 0.0),
+    ] {
+        send_table(&corrections, &c_notifier, epoch, radar1_rad);
+    }
+
+    // Every radar's genuine batches, in watermark order across radars.
+    let mut batches: Vec<(i64, usize, boresight_publisher::run::Batch)> = Vec::new();
+    for (k, &id) in ids.iter().enumerate() {
+        for b in boresight_publisher::run::simulated_batches(&scenario, id).expect("batches") {
+            batches.push((b.watermark_utc_ns, k, b));
+        }
+    }
+    batches.sort_by_key(|(w, k, _)| (*w, *k));
+    let genuine: Vec<u64> = (0..3)
+        .map(|k| {
+            batches
+                .iter()
+                .filter(|(_, j, _)| *j == k)
+                .map(|(_, _, b)| b.plots.len() as u64)
+                .sum()
+        })
+        .collect();
+    let radar1_batches = batches.iter().filter(|(_, k, _)| *k == 0).count();
+    let mut publishers: Vec<_> = (0..3).map(|k| Some(new_publisher(k))).collect();
+    let mut stats: Vec<boresight_publisher::run::PublisherStats> = ids
+        .iter()
+        .map(|&id| boresight_publisher::run::PublisherStats {
+            radar_id: id,
+            ..Default::default()
+        })
+        .collect();
+    let mut sent1 = 0;
+    let forged_header = |s: &boresight_publisher::run::PublisherStats, w: i64| PlotBatchHeader {
+        watermark_utc_ns: w,
+        published_mono_ns: boresight_wire::monotonic_ns(),
+        batch_sequence: s.batches + 1,
+        plots_published_total: s.plots_published,
+        radar_id: 1,
+        flags: 0,
+        plot_count: 0,
+    };
+    let mut jumped_plot = false;
+    for (w, k, mut b) in batches {
+        if k == 0 {
+            sent1 += 1;
+            let p = publishers[0].as_ref().unwrap();
+            if sent1 == radar1_batches / 4 {
+                // A published total no radar sent, then a batch sequence of 2⁶².
+                let s = &stats[0];
+                send_forged(
+                    p,
+                    &notifier,
+                    PlotBatchHeader {
+                        plots_published_total: 999_999_997_417,
+                        ..forged_header(s, w)
+                    },
+                    &[],
+                );
+                send_forged(
+                    p,
+                    &notifier,
+                    PlotBatchHeader {
+                        batch_sequence: 1 << 62,
+                        ..forged_header(s, w)
+                    },
+                    &[],
+                );
+            }
+            if sent1 >= radar1_batches / 3 && !jumped_plot && !b.plots.is_empty() {
+                // One plot numbered 2⁶² inside a genuine batch.
+                b.plots[0].sequence = 1 << 62;
+                jumped_plot = true;
+            }
+            if sent1 == radar1_batches / 2 {
+                // The radar's publisher goes; a second one says "end of stream"; then the
+                // genuine stream continues from a third.
+                std::thread::sleep(Duration::from_millis(500));
+                publishers[0] = None;
+                let other = new_publisher(0);
+                send_forged(
+                    &other,
+                    &notifier,
+                    PlotBatchHeader {
+                        batch_sequence: 1,
+                        plots_published_total: 0,
+                        flags: PlotBatchHeader::END_OF_STREAM,
+                        ..forged_header(&stats[0], w)
+                    },
+                    &[],
+                );
+                std::thread::sleep(Duration::from_millis(500));
+                drop(other);
+                publishers[0] = Some(new_publisher(0));
+            }
+        }
+        boresight_publisher::run::send(
+            publishers[k].as_ref().unwrap(),
+            &notifier,
+            ids[k],
+            w,
+            &b.plots,
+            false,
+            &mut stats[k],
+        )
+        .expect("send");
+    }
+    assert!(jumped_plot);
+    for k in 0..3 {
+        boresight_publisher::run::send(
+            publishers[k].as_ref().unwrap(),
+            &notifier,
+            ids[k],
+            i64::MAX / 2,
+            &[],
+            true,
+            &mut stats[k],
+        )
+        .expect("end of stream");
+    }
+    let out = integrator.finish(Duration::from_secs(120));
+    std::mem::forget(guard);
+    drop(publishers);
+    drop(new_publisher);
+    drop(corrections);
+    drop(c_notifier);
+    drop(notifier);
+    drop(plot_services);
+    drop(services);
+    let leftovers: Vec<_> = shm_leftovers(&pfx)
+        .into_iter()
+        .filter(|f| !f.ends_with(".global_mgmt"))
+        .collect();
+    sweep(&pfx);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    let r = json(&out.stdout);
+    // Every radar to the genuine end of its stream, nothing counted lost that was sent.
+    assert_eq!(r["ended"], "all_streams_ended", "{r}");
+    assert_eq!(r["lost"].as_u64(), Some(0), "{r}");
+    assert_eq!(
+        r["plots_published_by_radars"].as_u64(),
+        Some(genuine.iter().sum::<u64>()),
+        "{r}"
+    );
+    let pairs = |key: &str| -> std::collections::BTreeMap<String, u64> {
+        serde_json::from_value::<Vec<(String, u64)>>(r[key].clone())
+            .expect(key)
+            .into_iter()
+            .collect()
+    };
+    let by_reason = pairs("plots_rejected_by_reason");
+    let implausible = pairs("implausible_batches");
+    assert_eq!(by_reason.get("sequence_jump"), Some(&1), "{r}");
+    assert_eq!(
+        implausible.get("implausible_published_total"),
+        Some(&1),
+        "{r}"
+    );
+    assert_eq!(
+        implausible.get("implausible_batch_sequence"),
+        Some(&1),
+        "{r}"
+    );
+    assert_eq!(implausible.get("foreign_publisher"), Some(&1), "{r}");
+    // The only plot not used is the forged one (the tracker may reject for its own reasons,
+    // named otherwise).
+    let intake_rejected: u64 = by_reason
+        .iter()
+        .filter(|(k, _)| {
+            boresight_wire::PlotRejection::ALL
+                .iter()
+                .any(|p| p.name() == k.as_str())
+        })
+        .map(|(_, n)| n)
+        .sum();
+    assert_eq!(intake_rejected, 0, "{r}");
+    // Corrections: the jump, the three entries of epoch 2⁶², the three of epoch 1 again.
+    assert_eq!(r["corrections_rejected"].as_u64(), Some(7), "{r}");
+    assert!(r["plots_corrected_central"].as_u64().unwrap() > 0, "{r}");
+}
+
+/// The binary with `args` in a mount namespace of its own whose /dev/shm is a 256 KiB tmpfs
+/// (as in a container started without --shm-size).
+fn run_with_tiny_shm(args: &[&str]) -> Output {
+    let mut command = format!(
+        "mount -t tmpfs -o size=256k tmpfs /dev/shm && exec {}",
+        bin()
+    );
+    for a in args {
+        command += &format!(" '{a}'");
+    }
+    let child = Command::new("unshare")
+        .args(["--mount", "--propagation", "private", "sh", "-c", &command])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("unshare (util-linux) runs the binary in a mount namespace");
+    Collecting::new(child).finish(Duration::from_secs(60))
+}
+
+#[test]
+fn a_shared_memory_too_small_is_one_clear_error_not_a_sigbus() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = scratch("tinyshm");
+    let scenario = write(&dir, "s.toml", &short_scenario(30.0, 5, 0.0));
+    let sc = scenario.to_str().unwrap();
+    for (role, args) in [
+        (
+            "publisher",
+            vec!["publisher", "--scenario", sc, "--radar", "1"],
+        ),
+        ("integrator", vec!["integrator", "--scenario", sc]),
+        ("demo", vec!["demo", "--scenario", sc, "--quiet"]),
+    ] {
+        let pfx = prefix(&format!("tiny{role}"));
+        let mut args = args.clone();
+        args.extend(["--prefix", &pfx]);
+        let out = run_with_tiny_shm(&args);
+        sweep(&pfx);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !stderr.contains("mount:") && !stderr.contains("unshare:"),
+            "the test needs a mount namespace (root or user namespaces): {stderr}"
+        );
+        assert_eq!(
+            out.status.signal(),
+            None,
+            "{role}: killed by a signal: {stderr}"
+        );
+        assert!(!out.status.success(), "{role}: {stderr}");
+        assert!(
+            stderr.contains("/dev/shm has 256 KiB free"),
+            "{role}: {stderr}"
+        );
+        assert!(!stderr.contains("panicked"), "{role}: {stderr}");
+    }
+}

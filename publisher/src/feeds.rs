@@ -31,6 +31,9 @@ pub struct FeedReport {
     pub source: SourceStats,
 }
 
+/// How long a stopping live feed goes on publishing what was queued before it stopped.
+const DRAIN_AT_STOP: Duration = Duration::from_secs(1);
+
 /// Reads the source and publishes its batches until it ends (a recording, replayed as fast
 /// as the consumers take it), `duration` passed, or SIGINT/SIGTERM (a live feed).
 pub fn run_feed(cfg: &FeedConfig) -> Result<FeedReport, PublisherError> {
@@ -55,6 +58,29 @@ pub fn run_feed(cfg: &FeedConfig) -> Result<FeedReport, PublisherError> {
         let expired = cfg.duration.is_some_and(|d| started.elapsed() >= d);
         if expired || outlet.terminated() {
             stats.terminated = !expired;
+            // Datagrams already queued when a live feed stops arrived in time: published, not
+            // dropped. Bounded, so a flood that goes on cannot hold the stop: what is left is
+            // counted as dropped in the queue when the source closes.
+            let until = Instant::now() + DRAIN_AT_STOP;
+            while Instant::now() < until {
+                match source
+                    .poll(Duration::ZERO)
+                    .map_err(|e| PublisherError::Source(e.to_string()))?
+                {
+                    SourcePoll::Batch(b) => {
+                        last_watermark = b.watermark_utc_ns.max(last_watermark);
+                        outlet.send(b.watermark_utc_ns, &b.plots, false, &mut stats)?;
+                    }
+                    SourcePoll::Idle => break,
+                    SourcePoll::End(last) => {
+                        if let Some(b) = last {
+                            last_watermark = b.watermark_utc_ns.max(last_watermark);
+                            outlet.send(b.watermark_utc_ns, &b.plots, false, &mut stats)?;
+                        }
+                        break;
+                    }
+                }
+            }
             if let Some(b) = source.finish() {
                 last_watermark = b.watermark_utc_ns.max(last_watermark);
                 outlet.send(b.watermark_utc_ns, &b.plots, false, &mut stats)?;

@@ -8,7 +8,7 @@
 
 use crate::check::PlotCheck;
 use crate::order::WatermarkMerge;
-use crate::plot::{Plot, PlotRejection, PlotsReady};
+use crate::plot::{Plot, PlotBatchHeader, PlotRejection, PlotsReady};
 use crate::radar::RadarSet;
 use crate::services::{
     Listener, PlotService, PlotSubscriber, ReadyPublisher, ReadyService, ServiceError, Services,
@@ -27,6 +27,91 @@ pub const MAX_PENDING_PLOTS: usize = 200_000;
 
 /// How often an idle intake flushes its sink and looks for signals.
 const IDLE_TICK: Duration = Duration::from_millis(100);
+
+/// Largest step of a radar's batch sequence between two batches a consumer reads: batches
+/// a stalled consumer missed (the publisher discards for it) make steps, never 2³² of them.
+pub const MAX_BATCH_STEP: u64 = 1 << 32;
+/// Largest batch a plausible publisher sends: the published total may advance by at most
+/// this many plots per batch missed, besides the batch's own.
+pub const MAX_PLOTS_PER_BATCH: u64 = 1 << 20;
+/// Largest step of a radar's plot sequence between two accepted plots (plots lost between
+/// them): 2³² is days of a saturated radar; 2⁶² is a garbage or forged number that, once
+/// believed, would make every later genuine plot a "duplicate".
+pub const MAX_SEQUENCE_STEP: u64 = 1 << 32;
+
+/// Why the intake did not believe a batch, or a plot, that passed the field-by-field checks
+/// (shared memory is data, not truth: docs/threat-model.md). The stream's state is left as
+/// it was, so the radar's next genuine batch is taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Implausible {
+    /// A batch sequence not after the stream's last, or more than [`MAX_BATCH_STEP`] after it
+    /// (a replayed or forged header).
+    BatchSequence,
+    /// A published total that does not grow by the batch's plots, or grows by more than the
+    /// batches missed can hold ([`MAX_PLOTS_PER_BATCH`]): it would count plots as lost that
+    /// no radar sent.
+    PublishedTotal,
+    /// A batch (an end of stream, say) from another publisher than the one whose stream this
+    /// is, that does not continue that stream (its batch sequence is not the next).
+    ForeignPublisher,
+    /// A plot whose sequence is more than [`MAX_SEQUENCE_STEP`] after its radar's last.
+    SequenceJump,
+}
+
+impl Implausible {
+    pub const ALL: [Implausible; 4] = [
+        Self::BatchSequence,
+        Self::PublishedTotal,
+        Self::ForeignPublisher,
+        Self::SequenceJump,
+    ];
+    /// Short stable name for reports (snake_case), beside [`PlotRejection::name`]'s.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::BatchSequence => "implausible_batch_sequence",
+            Self::PublishedTotal => "implausible_published_total",
+            Self::ForeignPublisher => "foreign_publisher",
+            Self::SequenceJump => "sequence_jump",
+        }
+    }
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// What the intake believes of one radar's stream: the publisher it comes from, its last
+/// batch sequence and published total (from believed headers only).
+#[derive(Debug, Clone, Copy, Default)]
+struct StreamState {
+    publisher: Option<iceoryx2::identifiers::UniquePublisherId>,
+    batch_sequence: u64,
+    total: u64,
+}
+
+impl StreamState {
+    /// The plausibility of a header (see [`Implausible`]) from `publisher` with `n` plots.
+    fn judge(
+        &self,
+        publisher: iceoryx2::identifiers::UniquePublisherId,
+        header: &PlotBatchHeader,
+        n: u64,
+    ) -> Result<(), Implausible> {
+        let b = header.batch_sequence;
+        let (b0, t0) = (self.batch_sequence, self.total);
+        if self.publisher.is_some_and(|p| p != publisher) && b != b0.wrapping_add(1) {
+            return Err(Implausible::ForeignPublisher);
+        }
+        if b <= b0 || b - b0 > MAX_BATCH_STEP {
+            return Err(Implausible::BatchSequence);
+        }
+        let missed = b - b0 - 1;
+        let grown = header.plots_published_total.checked_sub(t0);
+        match grown {
+            Some(g) if g >= n && g - n <= missed.saturating_mul(MAX_PLOTS_PER_BATCH) => Ok(()),
+            _ => Err(Implausible::PublishedTotal),
+        }
+    }
+}
 
 /// How accepted plots are handed to the sink.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,26 +147,52 @@ pub struct IntakeStats {
     pub bad_batches: u64,
     /// Plots missing according to per-radar sequence gaps.
     pub sequence_gaps: u64,
+    /// Batches not believed, per [`Implausible::index`] (for `SequenceJump`: plots).
+    pub implausible_batches: [u64; Implausible::ALL.len()],
+    /// Plots not used because their batch (or the plot itself) was not believed, per
+    /// [`Implausible::index`]; part of [`IntakeStats::rejected_total`].
+    pub implausible_plots: [u64; Implausible::ALL.len()],
     pub late_plots: u64,
     pub stall_releases: u64,
     pub radars: Vec<RadarIntake>,
 }
 
 impl IntakeStats {
+    /// Plots received and not used: the check's rejections and the implausible ones.
     pub fn rejected_total(&self) -> u64 {
-        self.rejected.iter().sum()
+        self.rejected.iter().sum::<u64>() + self.implausible_plots.iter().sum::<u64>()
     }
     pub fn published_total(&self) -> u64 {
         self.radars.iter().map(|r| r.published_total).sum()
     }
-    /// Plots the radars say they published that never arrived here.
+    /// Plots the radars say they published that never arrived here, radar by radar (the
+    /// totals of believed headers less the plots of believed batches).
     pub fn lost(&self) -> u64 {
-        self.published_total().saturating_sub(self.plots_received)
+        self.radars
+            .iter()
+            .map(|r| r.published_total.saturating_sub(r.received))
+            .sum()
     }
+    /// (reason, plots) of every reason with plots not used: [`PlotRejection`]'s, then
+    /// [`Implausible`]'s.
     pub fn rejected_by_reason(&self) -> Vec<(&'static str, u64)> {
         PlotRejection::ALL
             .iter()
             .map(|r| (r.name(), self.rejected[r.index()]))
+            .chain(
+                Implausible::ALL
+                    .iter()
+                    .map(|r| (r.name(), self.implausible_plots[r.index()])),
+            )
+            .filter(|(_, n)| *n > 0)
+            .collect()
+    }
+    /// (reason, batches) of every [`Implausible`] reason that occurred (an end of stream from
+    /// a foreign publisher holds no plot, but is counted here).
+    pub fn implausible_by_reason(&self) -> Vec<(&'static str, u64)> {
+        Implausible::ALL
+            .iter()
+            .map(|r| (r.name(), self.implausible_batches[r.index()]))
             .filter(|(_, n)| *n > 0)
             .collect()
     }
@@ -120,6 +231,8 @@ pub struct PlotIntake {
     accepted_buf: Vec<Plot>,
     /// Live mode: the next batch of each radar, waiting for the oldest-first delivery.
     heads: Vec<Vec<Plot>>,
+    /// Per radar: what the believed headers said so far.
+    streams: Vec<StreamState>,
 }
 
 /// What [`PlotIntake::take_one`] learnt of a batch besides its plots.
@@ -198,6 +311,7 @@ impl PlotIntake {
             stats,
             accepted_buf: Vec::new(),
             heads: vec![Vec::new(); radar_count],
+            streams: vec![StreamState::default(); radar_count],
         })
     }
 
@@ -377,9 +491,19 @@ impl PlotIntake {
         let plots: &[Plot] = sample.payload();
         self.stats.batches += 1;
         self.stats.plots_received += plots.len() as u64;
+        let publisher = sample.header().publisher_id();
         let radar_index = match header.validate(self.check.radars(), plots.len()) {
             // A radar's service carries only that radar's plots.
-            Ok(()) if self.check.radars().index_of(header.radar_id) == Some(k) => Some(k),
+            Ok(()) if self.check.radars().index_of(header.radar_id) == Some(k) => {
+                match self.streams[k].judge(publisher, &header, plots.len() as u64) {
+                    Ok(()) => Some(k),
+                    Err(why) => {
+                        self.stats.implausible_batches[why.index()] += 1;
+                        self.stats.implausible_plots[why.index()] += plots.len() as u64;
+                        None
+                    }
+                }
+            }
             Ok(()) => {
                 self.stats.bad_batches += 1;
                 self.check
@@ -414,12 +538,24 @@ impl PlotIntake {
                 Err(_) => false,
             };
         }
+        self.streams[radar_index] = StreamState {
+            publisher: Some(publisher),
+            batch_sequence: header.batch_sequence,
+            total: header.plots_published_total,
+        };
         let radar = &mut self.stats.radars[radar_index];
         radar.received += plots.len() as u64;
-        radar.published_total = radar.published_total.max(header.plots_published_total);
+        radar.published_total = header.plots_published_total;
         radar.ended |= header.is_end_of_stream();
 
+        let jump = Implausible::SequenceJump.index();
         for plot in plots {
+            let last = self.check.order().last_accepted()[radar_index];
+            if last.is_some_and(|(_, seq)| plot.sequence.saturating_sub(seq) > MAX_SEQUENCE_STEP) {
+                self.stats.implausible_batches[jump] += 1;
+                self.stats.implausible_plots[jump] += 1;
+                continue;
+            }
             if self.check.check_from(header.radar_id, plot).is_ok() {
                 self.accepted_buf.push(*plot);
             }

@@ -452,7 +452,7 @@ pub fn measured_slant_range_m(plot: &Plot) -> f64 {
 }
 
 /// Why a correction was not taken into the table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum CorrectionTableError {
     /// `Correction::validate` failed (NaN, unknown radar, out of bounds, bad state, epoch 0,
     /// bad parameter bits).
@@ -470,6 +470,114 @@ pub enum CorrectionTableError {
     LayoutVersion { got: u32 },
     #[error("correction table header counts {header} entries, the slice holds {slice}")]
     Count { header: u32, slice: usize },
+    /// The azimuth correction exceeds the consumer's configured limit
+    /// ([`CorrectionLimits::max_azimuth_correction_rad`]).
+    #[error("azimuth correction {got_rad} rad of radar {radar_id} beyond the configured {limit_rad} rad")]
+    OverLimit {
+        radar_id: RadarId,
+        got_rad: f64,
+        limit_rad: f64,
+    },
+    /// The epoch advanced by more than [`CorrectionLimits::max_epoch_step`] (a forged or
+    /// garbage epoch that would lock every later genuine table out as "backwards").
+    #[error(
+        "correction epoch {got} of radar {radar_id} jumps from {current} by more than {max_step}"
+    )]
+    EpochJump {
+        radar_id: RadarId,
+        current: u64,
+        got: u64,
+        max_step: u64,
+    },
+    /// A converged azimuth correction that differs from the current converged one by more
+    /// than [`CorrectionLimits::max_jump_sigmas`] of their combined σ, not (yet) confirmed.
+    #[error("azimuth correction of radar {radar_id} jumps by {jump_rad} rad, {sigmas:.1} σ")]
+    Jump {
+        radar_id: RadarId,
+        jump_rad: f64,
+        sigmas: f64,
+    },
+}
+
+/// What a consumer believes of a correction beyond its field-by-field validation
+/// ([`Correction::validate`]): shared memory is data, not truth (docs/threat-model.md).
+///
+/// A correction c with σ for a radar whose current converged correction is c₀ with σ₀ is
+/// taken when
+///
+///   |c| ≤ `max_azimuth_correction_rad`,
+///   epoch₀ < epoch ≤ epoch₀ + `max_epoch_step`,
+///   |c − c₀| ≤ `max_jump_sigmas` · √(σ² + σ₀²)   (both converged),
+///
+/// A jump beyond the last bound is taken once [`JUMP_CONFIRMATIONS`] consecutive
+/// corrections of that radar agree with one another (within the same bound): a real change
+/// of the estimate (a radar re-aligned) is followed after a few publications, one garbage
+/// table is not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorrectionLimits {
+    pub max_azimuth_correction_rad: f64,
+    pub max_epoch_step: u64,
+    pub max_jump_sigmas: f64,
+}
+
+/// Consecutive agreeing corrections that confirm a jump ([`CorrectionLimits`]).
+pub const JUMP_CONFIRMATIONS: u32 = 3;
+
+/// Largest epoch step a table may take: the calibrator publishes one epoch at a time, a
+/// consumer that missed tables (the corrections service overwrites old ones) sees larger
+/// steps, but never 10⁶ publications between two it read.
+pub const MAX_EPOCH_STEP: u64 = 1_000_000;
+
+/// Jumps of a converged correction beyond this many combined σ need confirmation.
+pub const MAX_JUMP_SIGMAS: f64 = 8.0;
+
+impl Default for CorrectionLimits {
+    fn default() -> Self {
+        Self {
+            max_azimuth_correction_rad: MAX_AZIMUTH_CORRECTION_RAD,
+            max_epoch_step: MAX_EPOCH_STEP,
+            max_jump_sigmas: MAX_JUMP_SIGMAS,
+        }
+    }
+}
+
+impl CorrectionLimits {
+    /// The default limits with the configured largest azimuth correction (e.g. the
+    /// calibrator's `max_correction_rad`), never above the wire's
+    /// [`MAX_AZIMUTH_CORRECTION_RAD`]; a limit that is not a positive number keeps the wire's.
+    pub fn with_max_azimuth_correction_rad(max_rad: f64) -> Self {
+        let max_azimuth_correction_rad = if max_rad > 0.0 {
+            max_rad.min(MAX_AZIMUTH_CORRECTION_RAD)
+        } else {
+            MAX_AZIMUTH_CORRECTION_RAD
+        };
+        Self {
+            max_azimuth_correction_rad,
+            ..Self::default()
+        }
+    }
+
+    /// `Some(σ multiple)` when `c` jumps from `current` by more than the bound (both
+    /// converged, finite σ); the one definition every consumer uses.
+    pub fn jump_sigmas(&self, current: &Correction, c: &Correction) -> Option<f64> {
+        let converged = |x: &Correction| x.state() == Some(CorrectionState::Converged);
+        if !(converged(current) && converged(c)) {
+            return None;
+        }
+        let sigma = c.azimuth_sigma_rad.hypot(current.azimuth_sigma_rad);
+        if !sigma.is_finite() {
+            return None;
+        }
+        let jump = (c.azimuth_correction_rad - current.azimuth_correction_rad).abs();
+        // σ = 0 (an exact correction): any jump at all is beyond it.
+        (jump > self.max_jump_sigmas * sigma).then(|| {
+            if sigma > 0.0 {
+                jump / sigma
+            } else {
+                f64::INFINITY
+            }
+        })
+    }
 }
 
 /// Counters of [`CorrectionTable::update`].
@@ -485,6 +593,12 @@ pub struct CorrectionTableStats {
     pub rejected_bad_epoch: u64,
     pub rejected_epoch_backwards: u64,
     pub rejected_bad_flags: u64,
+    /// Beyond the configured azimuth limit ([`CorrectionLimits::max_azimuth_correction_rad`]).
+    pub rejected_over_limit: u64,
+    /// Epoch steps beyond [`CorrectionLimits::max_epoch_step`].
+    pub rejected_epoch_jump: u64,
+    /// Unconfirmed jumps beyond [`CorrectionLimits::max_jump_sigmas`].
+    pub rejected_jump: u64,
     /// Whole tables refused because their header names another layout version
     /// ([`CORRECTION_LAYOUT_VERSION`]) or a count that is not the slice's length; their
     /// entries are not counted one by one.
@@ -500,28 +614,48 @@ impl CorrectionTableStats {
             + self.rejected_bad_epoch
             + self.rejected_epoch_backwards
             + self.rejected_bad_flags
+            + self.rejected_over_limit
+            + self.rejected_epoch_jump
+            + self.rejected_jump
     }
 }
 
 /// The latest valid correction of each radar, as received from the calibrator.
 ///
-/// Every correction is validated (`Correction::validate`) and must not go back in epoch;
-/// rejected ones are counted per reason and leave the table unchanged.
+/// Every correction is validated (`Correction::validate`), must not go back in epoch and
+/// must pass the table's [`CorrectionLimits`]; rejected ones are counted per reason and leave
+/// the table unchanged. The integrator (M7a) and the publisher's source-side corrector (M7b)
+/// both take corrections through this table, so both believe the same ones.
 #[derive(Debug, Clone, Default)]
 pub struct CorrectionTable {
     radars: RadarSet,
     entries: BTreeMap<RadarId, Correction>,
     stats: CorrectionTableStats,
+    limits: CorrectionLimits,
+    /// Per radar: the last rejected jump and how many consecutive ones agreed with it.
+    jumps: BTreeMap<RadarId, (Correction, u32)>,
 }
 
 impl CorrectionTable {
-    /// An empty table that accepts corrections of `radars`.
+    /// An empty table that accepts corrections of `radars`, with the default
+    /// [`CorrectionLimits`].
     pub fn new(radars: RadarSet) -> Self {
+        Self::with_limits(radars, CorrectionLimits::default())
+    }
+
+    /// An empty table with the given limits.
+    pub fn with_limits(radars: RadarSet, limits: CorrectionLimits) -> Self {
         Self {
             radars,
             entries: BTreeMap::new(),
             stats: CorrectionTableStats::default(),
+            limits,
+            jumps: BTreeMap::new(),
         }
+    }
+
+    pub fn limits(&self) -> &CorrectionLimits {
+        &self.limits
     }
 
     /// Takes one correction (the newest of its radar replaces the older one).
@@ -532,6 +666,9 @@ impl CorrectionTable {
             Err(CorrectionTableError::EpochBackwards { .. }) => {
                 self.stats.rejected_epoch_backwards += 1
             }
+            Err(CorrectionTableError::OverLimit { .. }) => self.stats.rejected_over_limit += 1,
+            Err(CorrectionTableError::EpochJump { .. }) => self.stats.rejected_epoch_jump += 1,
+            Err(CorrectionTableError::Jump { .. }) => self.stats.rejected_jump += 1,
             // Not produced for one entry.
             Err(
                 CorrectionTableError::LayoutVersion { .. } | CorrectionTableError::Count { .. },
@@ -550,6 +687,13 @@ impl CorrectionTable {
 
     fn try_update(&mut self, c: &Correction) -> Result<(), CorrectionTableError> {
         c.validate(&self.radars)?;
+        if c.azimuth_correction_rad.abs() > self.limits.max_azimuth_correction_rad {
+            return Err(CorrectionTableError::OverLimit {
+                radar_id: c.radar_id,
+                got_rad: c.azimuth_correction_rad,
+                limit_rad: self.limits.max_azimuth_correction_rad,
+            });
+        }
         if let Some(current) = self.entries.get(&c.radar_id) {
             if c.epoch < current.epoch {
                 return Err(CorrectionTableError::EpochBackwards {
@@ -562,7 +706,39 @@ impl CorrectionTable {
                 self.stats.repeated += 1;
                 return Ok(());
             }
+            if c.epoch - current.epoch > self.limits.max_epoch_step {
+                return Err(CorrectionTableError::EpochJump {
+                    radar_id: c.radar_id,
+                    current: current.epoch,
+                    got: c.epoch,
+                    max_step: self.limits.max_epoch_step,
+                });
+            }
+            if let Some(sigmas) = self.limits.jump_sigmas(current, c) {
+                // Confirmed by consecutive corrections that agree with the first jump.
+                let count = match self.jumps.get(&c.radar_id) {
+                    Some((first, n))
+                        if c.epoch > first.epoch && self.limits.jump_sigmas(first, c).is_none() =>
+                    {
+                        n + 1
+                    }
+                    _ => 1,
+                };
+                if count < JUMP_CONFIRMATIONS {
+                    let first = match self.jumps.get(&c.radar_id) {
+                        Some((first, _)) if count > 1 => *first,
+                        _ => *c,
+                    };
+                    self.jumps.insert(c.radar_id, (first, count));
+                    return Err(CorrectionTableError::Jump {
+                        radar_id: c.radar_id,
+                        jump_rad: (c.azimuth_correction_rad - current.azimuth_correction_rad).abs(),
+                        sigmas,
+                    });
+                }
+            }
         }
+        self.jumps.remove(&c.radar_id);
         self.entries.insert(c.radar_id, *c);
         self.stats.accepted += 1;
         Ok(())
@@ -719,6 +895,49 @@ mod tests {
             (1, 1, 1, 1, 1)
         );
         assert_eq!(s.rejected_total(), 5);
+    }
+
+    #[test]
+    fn a_correction_beyond_the_limit_an_epoch_jump_and_an_unconfirmed_jump_are_refused() {
+        let limits = CorrectionLimits::with_max_azimuth_correction_rad(0.02);
+        let mut t = CorrectionTable::with_limits(RadarSet::new([1]), limits);
+        assert_eq!(t.update(&converged(1, 1, 0.004, 1e-4)), Ok(()));
+        // 0.05 rad: within the wire's 0.1 rad, beyond the configured 0.02 rad.
+        assert!(matches!(
+            t.update(&converged(1, 2, 0.05, 1e-4)),
+            Err(CorrectionTableError::OverLimit { .. })
+        ));
+        // An epoch of 2⁶² would make every later genuine table "backwards": refused.
+        assert!(matches!(
+            t.update(&converged(1, 1 << 62, 0.004, 1e-4)),
+            Err(CorrectionTableError::EpochJump { .. })
+        ));
+        assert_eq!(t.update(&converged(1, 3, 0.0041, 1e-4)), Ok(()));
+        // 0.015 rad from 0.0041 at σ = 1e-4: ~77 σ. One table is not believed...
+        assert!(matches!(
+            t.update(&converged(1, 4, 0.015, 1e-4)),
+            Err(CorrectionTableError::Jump { .. })
+        ));
+        assert_eq!(t.converged(1).unwrap().azimuth_correction_rad, 0.0041);
+        // ... a genuine next table is, and forgets the candidate.
+        assert_eq!(t.update(&converged(1, 5, 0.0042, 1e-4)), Ok(()));
+        // A real re-alignment: three agreeing tables in a row confirm it.
+        for epoch in 6..8 {
+            assert!(t.update(&converged(1, epoch, 0.015, 1e-4)).is_err());
+        }
+        assert_eq!(t.update(&converged(1, 8, 0.0151, 1e-4)), Ok(()));
+        assert_eq!(t.converged(1).unwrap().azimuth_correction_rad, 0.0151);
+        let s = t.stats();
+        assert_eq!(
+            (
+                s.rejected_over_limit,
+                s.rejected_epoch_jump,
+                s.rejected_jump
+            ),
+            (1, 1, 3)
+        );
+        assert_eq!(s.rejected_total(), 5);
+        assert_eq!(s.accepted, 4);
     }
 
     #[test]

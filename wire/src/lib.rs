@@ -42,8 +42,9 @@ pub mod time;
 
 pub use check::{PlotCheck, PlotOrderCheck};
 pub use correction::{
-    Correction, CorrectionHeader, CorrectionParameters, CorrectionRejection, CorrectionState,
-    CorrectionTable, CorrectionTableError, CorrectionTableStats, CORRECTION_LAYOUT_VERSION,
+    Correction, CorrectionHeader, CorrectionLimits, CorrectionParameters, CorrectionRejection,
+    CorrectionState, CorrectionTable, CorrectionTableError, CorrectionTableStats,
+    CORRECTION_LAYOUT_VERSION,
 };
 pub use percentiles::Percentiles;
 pub use plot::{Plot, PlotBatchHeader, PlotFlags, PlotRejection};

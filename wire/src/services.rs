@@ -93,6 +93,59 @@ pub enum ServiceError {
         service: &'static str,
         cause: String,
     },
+    /// The shared-memory file system cannot hold a process's services: iceoryx2 would map
+    /// segments it cannot back, and the first write to them would kill the process (SIGBUS).
+    #[error("{path} has {free_kib} KiB free; a boresight process needs at least {need_kib} KiB of shared memory there (enlarge it, e.g. `mount -o remount,size=256M {path}`, or docker run --shm-size=256m)")]
+    SharedMemoryTooSmall {
+        path: &'static str,
+        free_kib: u64,
+        need_kib: u64,
+    },
+    /// The shared-memory file system is missing or not writable for this user.
+    #[error("{path} is not usable for shared memory by this user: {cause}")]
+    SharedMemoryUnusable { path: &'static str, cause: String },
+}
+
+/// Where iceoryx2 keeps its segments (POSIX shared memory on Linux).
+pub const SHM_PATH: &str = "/dev/shm";
+
+/// Free space a process needs in [`SHM_PATH`] before it opens its services: a publisher's
+/// data segment holds [`qos::PLOTS_SUBSCRIBER_BUFFER`] batches for each of
+/// [`qos::MAX_SUBSCRIBERS`], plus the management segments of every service. Measured: a
+/// three-radar demo holds ~6 MiB of segments in all (`du -sk /dev/shm` mid-run); a
+/// process needs one eighth of that, the sum of all with margin is this.
+pub const MIN_SHM_FREE_BYTES: u64 = 16 << 20;
+
+/// Checks that [`SHM_PATH`] is writable by this user and has at least `need_bytes` free
+/// (statvfs), before any segment is created: a full or tiny /dev/shm is one clear error, not
+/// a SIGBUS mid-run.
+pub fn check_shared_memory(need_bytes: u64) -> Result<(), ServiceError> {
+    let path = std::ffi::CString::new(SHM_PATH).unwrap_or_default();
+    // SAFETY: access(2) and statvfs(3) on a NUL-terminated path, into a zeroed struct.
+    let writable = unsafe { libc::access(path.as_ptr(), libc::W_OK | libc::X_OK) } == 0;
+    if !writable {
+        return Err(ServiceError::SharedMemoryUnusable {
+            path: SHM_PATH,
+            cause: std::io::Error::last_os_error().to_string(),
+        });
+    }
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::statvfs(path.as_ptr(), &mut st) } != 0 {
+        return Err(ServiceError::SharedMemoryUnusable {
+            path: SHM_PATH,
+            cause: std::io::Error::last_os_error().to_string(),
+        });
+    }
+    #[allow(clippy::unnecessary_cast)] // the field types differ between platforms
+    let free = (st.f_bavail as u64).saturating_mul(st.f_frsize as u64);
+    if free < need_bytes {
+        return Err(ServiceError::SharedMemoryTooSmall {
+            path: SHM_PATH,
+            free_kib: free / 1024,
+            need_kib: need_bytes / 1024,
+        });
+    }
+    Ok(())
 }
 
 pub type TargetsReadyService = publish_subscribe::PortFactory<ipc::Service, TargetsReady, ()>;
@@ -183,6 +236,7 @@ impl Services {
     /// Creates the node `node_name` under `prefix` and opens (or creates) all services.
     pub fn open(prefix: &str, node_name: &str) -> Result<Self, ServiceError> {
         let cfg = config_with_prefix(prefix)?;
+        check_shared_memory(MIN_SHM_FREE_BYTES)?;
         let name = NodeName::new(node_name).map_err(|e| ServiceError::Node {
             name: node_name.to_string(),
             cause: format!("{e:?}"),

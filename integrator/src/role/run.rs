@@ -78,6 +78,10 @@ pub struct IntegratorReport {
     pub plots_accepted: u64,
     pub plots_rejected: u64,
     pub plots_rejected_by_reason: Vec<(String, u64)>,
+    /// Batches whose header the intake did not believe (a forged or garbage sequence,
+    /// total, or a foreign publisher's end of stream), by reason.
+    #[serde(default)]
+    pub implausible_batches: Vec<(String, u64)>,
     pub plots_published_by_radars: u64,
     pub lost: u64,
     pub plots_associated: u64,
@@ -398,6 +402,11 @@ fn report(
         plots_accepted: t.plots_associated + t.plots_initiated,
         plots_rejected: intake.rejected_total() + t.rejected_total(),
         plots_rejected_by_reason: rejected,
+        implausible_batches: intake
+            .implausible_by_reason()
+            .into_iter()
+            .map(|(k, n)| (k.to_string(), n))
+            .collect(),
         plots_published_by_radars: intake.published_total(),
         lost: intake.lost(),
         plots_associated: t.plots_associated,
