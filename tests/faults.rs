@@ -1300,3 +1300,85 @@ fn a_shared_memory_too_small_is_one_clear_error_not_a_sigbus() {
         assert!(!stderr.contains("panicked"), "{role}: {stderr}");
     }
 }
+
+// ---------------------------------------------------------------- defaults that are safe
+
+/// The table's row "the roles started by hand with their defaults on three recordings":
+/// each publisher started first with its defaults waits for both consumers (the calibrator
+/// and the integrator, started later, a second apart), and the integrator, default mode,
+/// orders the recordings behind the watermarks: every record of every file is published,
+/// received and used by both consumers; no plot is rejected; each reason is listed once.
+#[test]
+fn roles_started_by_hand_with_their_defaults_on_recordings_lose_nothing() {
+    let dir = scratch("byhand");
+    let pfx = prefix("byhand");
+    let (scenario, radars) = recordings(120.0);
+    let mut sources = Vec::new();
+    for (i, (blocks, _)) in radars.iter().enumerate() {
+        let path = dir.join(format!("r{}.ast", i + 1));
+        std::fs::write(&path, blocks.concat()).expect("recording");
+        sources.push(format!("file:{}", path.display()));
+    }
+    let deploy = write(&dir, "deploy.toml", &deployment(&scenario, &sources));
+    let d = deploy.to_str().unwrap();
+    let common = ["--config", d, "--prefix", &pfx, "--json"];
+    let role = |args: &[&str]| {
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend(common);
+        Collecting::new(spawn_quiet(&all))
+    };
+    let publishers: Vec<Collecting> = (1..=3)
+        .map(|id| role(&["publisher", "--radar", &id.to_string()]))
+        .collect();
+    std::thread::sleep(Duration::from_secs(1));
+    let integrator = role(&["integrator"]);
+    std::thread::sleep(Duration::from_secs(1));
+    let calibrator = role(&["calibrator"]);
+    let outs: Vec<Output> = publishers
+        .into_iter()
+        .chain([integrator, calibrator])
+        .map(|c| c.finish(Duration::from_secs(120)))
+        .collect();
+    let leftovers: Vec<_> = shm_leftovers(&pfx)
+        .into_iter()
+        .filter(|f| !f.ends_with(".global_mgmt"))
+        .collect();
+    sweep(&pfx);
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+    for o in &outs {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let written: u64 = radars.iter().map(|(_, n)| n).sum();
+    let published: u64 = outs[..3]
+        .iter()
+        .map(|o| {
+            json(&o.stdout)["publisher"]["plots_published"]
+                .as_u64()
+                .unwrap()
+        })
+        .sum();
+    assert_eq!(published, written);
+    let integrator = json(&outs[3].stdout);
+    assert_eq!(integrator["mode"], "deterministic", "{integrator}");
+    let calibrator = json(&outs[4].stdout);
+    for (name, r) in [("integrator", &integrator), ("calibrator", &calibrator)] {
+        assert_eq!(r["plots_received"].as_u64(), Some(written), "{name}: {r}");
+        assert_eq!(r["lost"].as_u64(), Some(0), "{name}: {r}");
+        assert_eq!(r["plots_rejected"].as_u64(), Some(0), "{name}: {r}");
+        let reasons: Vec<String> =
+            serde_json::from_value::<Vec<(String, u64)>>(r["plots_rejected_by_reason"].clone())
+                .expect("reasons")
+                .into_iter()
+                .map(|(k, _)| k)
+                .collect();
+        let mut unique = reasons.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), reasons.len(), "{name}: {reasons:?}");
+    }
+    assert_eq!(
+        integrator["plots_accepted"].as_u64(),
+        Some(written),
+        "{integrator}"
+    );
+}

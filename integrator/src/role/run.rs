@@ -384,11 +384,13 @@ fn report(
         .into_iter()
         .map(|(k, n)| (k.to_string(), n))
         .collect();
-    rejected.extend(
-        t.rejections()
-            .filter(|(_, n)| *n > 0)
-            .map(|(k, n)| (k.to_string(), n)),
-    );
+    // Each reason once: the tracker's count of a reason the intake names too is added to it.
+    for (k, n) in t.rejections().filter(|(_, n)| *n > 0) {
+        match rejected.iter_mut().find(|(m, _)| m == k) {
+            Some(entry) => entry.1 += n,
+            None => rejected.push((k.to_string(), n)),
+        }
+    }
     IntegratorReport {
         ended: match end {
             IntakeEnd::AllStreamsEnded => "all_streams_ended".into(),
