@@ -1352,9 +1352,10 @@ fn roles_started_by_hand_with_their_defaults_on_recordings_lose_nothing() {
     let published: u64 = outs[..3]
         .iter()
         .map(|o| {
-            json(&o.stdout)["publisher"]["plots_published"]
+            let r = json(&o.stdout);
+            r["publisher"]["plots_published"]
                 .as_u64()
-                .unwrap()
+                .unwrap_or_else(|| panic!("{r}"))
         })
         .sum();
     assert_eq!(published, written);
