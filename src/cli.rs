@@ -347,7 +347,19 @@ pub fn main() -> ExitCode {
         Command::Bench { .. } => tracing::info_span!("bench"),
     };
     let _entered = span.enter();
+    // A role started by hand ends with 143 (SIGTERM) or 130 (SIGINT) after it persisted its
+    // state and printed its result, as `run` and `demo` do.
+    let role = matches!(
+        cli.command,
+        Command::Publisher(_) | Command::Calibrator(_) | Command::Integrator(_)
+    );
+    if role {
+        crate::exit::watch_termination_signals_from_start();
+    }
     match dispatch(cli.command) {
+        Ok(code) if role && code == ExitCode::SUCCESS => {
+            crate::exit::termination_signal_code().map_or(code, ExitCode::from)
+        }
         Ok(code) => code,
         Err(e) => {
             eprintln!("boresight: error: {e:#}");
@@ -447,7 +459,16 @@ fn publish_deployed(args: &PublisherArgs, path: &std::path::Path) -> anyhow::Res
             .map(|d| seconds("duration-s", d, 0.0))
             .transpose()?,
     };
+    tracing::info!("reading {} ({})", deployed.source, deployed.site.name);
     let report = boresight_publisher::feeds::run_feed(&cfg)?;
+    let s = &report.source;
+    tracing::info!(
+        "{} plots from {} datagrams, {} bytes; {} rejected",
+        s.plots,
+        s.datagrams,
+        s.bytes,
+        s.rejected.values().sum::<u64>()
+    );
     if args.common.json {
         print_json(&report)?;
     } else {
@@ -466,6 +487,7 @@ fn publish_emitted(
     target: &str,
 ) -> anyhow::Result<ExitCode> {
     let radar = args.radar;
+    tracing::info!("sending radar {radar} as ASTERIX to {target}");
     let report = boresight_publisher::feeds::run_emit(
         scenario,
         radar,

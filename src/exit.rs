@@ -99,6 +99,24 @@ pub fn watch_termination_signals() {
     }
 }
 
+/// For a role started by hand (`publisher`, `calibrator`, `integrator`): installs iceoryx2's
+/// handlers at once (they come lazily, with the first use of its signal handler) and ours in
+/// front of them, so that which termination signal ends the role sets its exit code
+/// ([`termination_signal_code`]).
+pub fn watch_termination_signals_from_start() {
+    // The first look creates iceoryx2's handler (and consumes nothing: no signal came yet).
+    let _ = iceoryx2_bb_posix::signal::SignalHandler::last_signal();
+    watch_termination_signals();
+}
+
+/// [`SIGTERM`] or [`SIGINT`] when one of them came (the role ended its loop on it), else `None`.
+pub fn termination_signal_code() -> Option<u8> {
+    match SIGNAL.load(Ordering::Relaxed) {
+        0 => None,
+        _ => Some(termination_code()),
+    }
+}
+
 /// The exit code for a run ended by a termination signal: [`SIGTERM`] or [`SIGINT`].
 pub fn termination_code() -> u8 {
     if SIGNAL.load(Ordering::Relaxed) == libc::SIGTERM {

@@ -331,7 +331,9 @@ pub fn launch(
     // With the lock ours, whatever carries the prefix is stale (a killed earlier run).
     let stale = remove_leftovers(&prefix);
     if stale > 0 {
-        eprintln!("launcher: removed {stale} stale shared-memory entries of an earlier run under prefix {prefix}");
+        tracing::warn!(
+            "removed {stale} stale shared-memory entries of an earlier run under prefix {prefix}"
+        );
     }
     let result = run_fleet(plan, &prefix, timeout, started);
     // Everything of ours is reaped by now: whatever iceoryx2 left is stale.
@@ -339,12 +341,12 @@ pub fn launch(
     match result? {
         Outcome::Finished(r) => finish(*r),
         Outcome::ChildFailed(msg) => {
-            eprintln!("launcher: {msg}; stopped the others");
+            tracing::error!("{msg}; stopped the others");
             Ok(ExitCode::from(crate::exit::FAILURE))
         }
         Outcome::Interrupted => {
             let code = crate::exit::termination_code();
-            eprintln!("launcher: interrupted; stopped every process (exit {code})");
+            tracing::warn!("interrupted; stopped every process (exit {code})");
             Ok(ExitCode::from(code))
         }
     }
@@ -388,10 +390,7 @@ pub fn demo(
         );
         if let Some(dir) = report_dir {
             report::write_html(dir, &report, scenario, &truth, &runs, &r.targets)?;
-            eprintln!(
-                "launcher: report written to {}",
-                dir.join("index.html").display()
-            );
+            tracing::info!("report written to {}", dir.join("index.html").display());
         }
         let text = || boresight_report::text::render_text(&report);
         emit_report(&report, json, text, report::data_lost(&report.plots))
@@ -442,8 +441,12 @@ fn run_fleet(
     let mut fleet = Fleet(Vec::new());
     for planned in &plan.processes {
         let name = planned.role.name();
-        let child =
-            ManagedProcess::spawn(&name, &exe, &plan.command_line(planned, prefix, &state))?;
+        let child = ManagedProcess::spawn_prefixed(
+            &name,
+            &exe,
+            &plan.command_line(planned, prefix, &state),
+        )?;
+        // One plain line per process, a contract scripts (and the tests) read the pids from.
         eprintln!("launcher: started {name} (pid {})", child.pid());
         fleet.0.push(child);
     }
@@ -479,7 +482,10 @@ fn run_fleet(
         for c in &mut fleet.0 {
             match c.poll() {
                 None => all_done = false,
-                Some(exit) if exit.success() => {}
+                // A role ended by SIGTERM/SIGINT (the launcher's own stop of a live publisher,
+                // or someone else's) exits 143/130 after printing its result: its report says
+                // what it did not do (a terminated publisher is data lost), it is no failure.
+                Some(exit) if exit.success() || ended_by_termination_request(&exit) => {}
                 Some(exit) => {
                     let msg = format!("{} (pid {}) failed with {exit}", c.name(), c.pid());
                     fleet.stop_all();
@@ -518,8 +524,8 @@ fn run_fleet(
                     .context("calibrator's result")?;
                 // The report's JSON carries it too; said here so a person sees it.
                 if c.state_write_failures > 0 {
-                    eprintln!(
-                        "launcher: the calibrator could not write its state {} times (last: {})",
+                    tracing::error!(
+                        "the calibrator could not write its state {} times (last: {})",
                         c.state_write_failures,
                         c.state_last_error.as_deref().unwrap_or("unknown")
                     );
@@ -546,6 +552,14 @@ fn run_fleet(
         latency,
         wall_s: started.elapsed().as_secs_f64(),
     })))
+}
+
+/// A role's exit after SIGTERM or SIGINT ended its loop (its result printed): 143 or 130.
+fn ended_by_termination_request(exit: &boresight_lifecycle::Exit) -> bool {
+    matches!(
+        exit.code(),
+        Some(c) if c == i32::from(crate::exit::SIGTERM) || c == i32::from(crate::exit::SIGINT)
+    )
 }
 
 /// The progress line: simulated (measurement) time, fused plots per second, current estimates.
@@ -694,7 +708,7 @@ pub fn run_deployment(
         }
     }
     if !all_sources_recorded(deployment) && duration.is_none() {
-        eprintln!("launcher: live sources run until Ctrl-C (or give --duration-s S)");
+        tracing::info!("live sources run until SIGINT/SIGTERM (or give --duration-s S)");
     }
     let plan = Plan::from_deployment(deployment, config_path, duration, progress);
     launch(&plan, prefix, timeout, |r| {
@@ -709,13 +723,26 @@ pub fn run_deployment(
         );
         if let Some(dir) = report_dir {
             report::write_run_html(dir, &report, deployment, &r.targets)?;
-            eprintln!(
-                "launcher: report written to {}",
-                dir.join("index.html").display()
-            );
+            tracing::info!("report written to {}", dir.join("index.html").display());
         }
         let text = || boresight_report::text::render_run_text(&report);
-        emit_report(&report, json, text, report::data_lost(&report.plots))
+        // A radar whose stream stopped and never came back is data lost too (exit 3): the
+        // report's `processes.integrator.radar_silences` says which and since when.
+        let stopped: Vec<String> = r
+            .integrator
+            .radar_silences
+            .iter()
+            .filter(|s| s.silent_at_end)
+            .map(|s| s.radar_id.to_string())
+            .collect();
+        if !stopped.is_empty() {
+            tracing::warn!(
+                "radars {} stopped sending and never came back (exit 3)",
+                stopped.join(", ")
+            );
+        }
+        let lost = report::data_lost(&report.plots) || !stopped.is_empty();
+        emit_report(&report, json, text, lost)
     })
 }
 

@@ -750,8 +750,8 @@ pub fn collect_targets(
                 any = true;
                 ended |=
                     sample.user_header().flags & boresight_wire::TargetHeader::END_OF_STREAM != 0;
-                if ended && std::env::var_os("BORESIGHT_BENCH_DEBUG").is_some() {
-                    eprintln!("bench: end of stream received");
+                if ended {
+                    tracing::debug!("bench: end of stream received");
                 }
                 w.batches += 1;
                 on_batch(
@@ -773,14 +773,12 @@ pub fn collect_targets(
                     _ => {}
                 }
             }
-            if std::env::var_os("BORESIGHT_BENCH_DEBUG").is_some() {
-                eprintln!(
-                    "bench: idle at {:?}; {} target batches; integrator gone {:?}",
-                    w.started.elapsed(),
-                    w.batches,
-                    w.integrator_gone.map(|t| t.elapsed())
-                );
-            }
+            tracing::trace!(
+                "bench: idle at {:?}; {} target batches; integrator gone {:?}",
+                w.started.elapsed(),
+                w.batches,
+                w.integrator_gone.map(|t| t.elapsed())
+            );
             if w.started.elapsed() > deadline {
                 w.failure = Some(format!(
                     "no end of stream after {:.0} s",

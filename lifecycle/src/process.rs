@@ -118,6 +118,8 @@ pub struct ManagedProcess {
     name: String,
     pid: libc::pid_t,
     stdout: Option<JoinHandle<String>>,
+    /// The thread copying a prefixed standard error (ends when the child's pipe closes).
+    stderr: Option<JoinHandle<()>>,
     exit: Option<Exit>,
 }
 
@@ -125,7 +127,20 @@ impl ManagedProcess {
     /// Starts `program args…` (see the type's contract); `name` is for messages.
     pub fn spawn(name: &str, program: &Path, args: &[String]) -> Result<Self, LifecycleError> {
         // SAFETY: the extra pre-exec step does nothing.
-        unsafe { Self::spawn_with_pre_exec(name, program, args, || Ok(())) }
+        unsafe { Self::spawn_inner(name, program, args, None, || Ok(())) }
+    }
+
+    /// As [`spawn`](Self::spawn), but its standard error is a pipe read on a thread of its
+    /// own, each line written to ours behind `[NAME] ` (`[publisher 2] …`), so that the lines
+    /// of several children on one terminal or journal say whose they are. A line is written
+    /// whole, never interleaved with another child's.
+    pub fn spawn_prefixed(
+        name: &str,
+        program: &Path,
+        args: &[String],
+    ) -> Result<Self, LifecycleError> {
+        // SAFETY: the extra pre-exec step does nothing.
+        unsafe { Self::spawn_inner(name, program, args, Some(format!("[{name}] ")), || Ok(())) }
     }
 
     /// As [`spawn`](Self::spawn), with `pre_exec` run in the child after the parent-death
@@ -140,6 +155,24 @@ impl ManagedProcess {
         name: &str,
         program: &Path,
         args: &[String],
+        pre_exec: F,
+    ) -> Result<Self, LifecycleError>
+    where
+        F: FnMut() -> std::io::Result<()> + Send + Sync + 'static,
+    {
+        // SAFETY: the caller's guarantee, passed on.
+        unsafe { Self::spawn_inner(name, program, args, None, pre_exec) }
+    }
+
+    /// Spawns with standard error inherited (`stderr_prefix` `None`) or prefixed line by line.
+    ///
+    /// # Safety
+    /// As [`spawn_with_pre_exec`](Self::spawn_with_pre_exec).
+    unsafe fn spawn_inner<F>(
+        name: &str,
+        program: &Path,
+        args: &[String],
+        stderr_prefix: Option<String>,
         mut pre_exec: F,
     ) -> Result<Self, LifecycleError>
     where
@@ -156,7 +189,11 @@ impl ManagedProcess {
             .args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
-            .stderr(Stdio::inherit());
+            .stderr(if stderr_prefix.is_some() {
+                Stdio::piped()
+            } else {
+                Stdio::inherit()
+            });
         // SAFETY: between fork and exec only async-signal-safe calls: prctl, getppid, _exit,
         // and the caller's step, whose safety the caller guarantees.
         unsafe {
@@ -175,6 +212,19 @@ impl ManagedProcess {
         // nor kills).
         let pid = child.id() as libc::pid_t;
         let mut out = child.stdout.take();
+        let err = child.stderr.take();
+        let stderr_thread = match (err, stderr_prefix) {
+            (Some(err), Some(prefix)) => {
+                Some(std::thread::Builder::new().spawn(move || {
+                    use std::io::Write as _;
+                    // One write under the lock: a line is never cut by another child's.
+                    copy_prefixed(err, &prefix, |line| {
+                        let _ = std::io::stderr().lock().write_all(line);
+                    })
+                }))
+            }
+            _ => None,
+        };
         let reader = std::thread::Builder::new().spawn(move || {
             let mut s = String::new();
             if let Some(o) = out.as_mut() {
@@ -186,8 +236,18 @@ impl ManagedProcess {
             name: name.to_string(),
             pid,
             stdout: None,
+            stderr: None,
             exit: None,
         };
+        let stderr_thread = match stderr_thread.transpose() {
+            Ok(t) => t,
+            Err(e) => {
+                process.kill();
+                process.reap();
+                return Err(spawn_error(e));
+            }
+        };
+        process.stderr = stderr_thread;
         match reader {
             Ok(handle) => {
                 process.stdout = Some(handle);
@@ -248,6 +308,7 @@ impl ManagedProcess {
     /// Reaps it (blocking) and returns all it wrote to standard output (empty the second time).
     pub fn take_output(&mut self) -> String {
         self.reap();
+        self.join_stderr();
         self.stdout
             .take()
             .and_then(|h| h.join().ok())
@@ -262,6 +323,14 @@ impl ManagedProcess {
         }
         let output = self.take_output();
         (self.reap(), output)
+    }
+
+    /// Waits for the copy of standard error to end (after the child ended: at once, unless a
+    /// grandchild still holds the pipe).
+    fn join_stderr(&mut self) {
+        if let Some(h) = self.stderr.take() {
+            let _ = h.join();
+        }
     }
 
     fn signal(&mut self, signal: libc::c_int) {
@@ -308,6 +377,29 @@ impl Drop for ManagedProcess {
         if let Some(h) = self.stdout.take() {
             let _ = h.join();
         }
+        self.join_stderr();
+    }
+}
+
+/// Hands `from` to `write` line by line, each behind `prefix`; a last line without its
+/// newline gets one. Bytes that are not UTF-8 pass as they are.
+fn copy_prefixed(from: impl std::io::Read, prefix: &str, mut write: impl FnMut(&[u8])) {
+    use std::io::BufRead as _;
+    let mut from = std::io::BufReader::new(from);
+    let mut line = Vec::new();
+    loop {
+        line.clear();
+        match from.read_until(b'\n', &mut line) {
+            Ok(0) | Err(_) => return,
+            Ok(_) => {}
+        }
+        if line.last() != Some(&b'\n') {
+            line.push(b'\n');
+        }
+        let mut whole = Vec::with_capacity(prefix.len() + line.len());
+        whole.extend_from_slice(prefix.as_bytes());
+        whole.extend_from_slice(&line);
+        write(&whole);
     }
 }
 
@@ -366,6 +458,32 @@ mod tests {
         assert_eq!(killed.signal(), Some(libc::SIGKILL));
         assert_eq!(killed.to_string(), "signal 9");
         assert!(killed.ended_mono_ns > 0);
+    }
+
+    #[test]
+    fn standard_error_lines_get_the_prefix() {
+        let text: &[u8] = b"first\nsecond, \xff not utf-8\nlast without newline";
+        let mut lines = Vec::new();
+        copy_prefixed(text, "[publisher 2] ", |l| lines.push(l.to_vec()));
+        let lines: Vec<String> = lines
+            .iter()
+            .map(|l| String::from_utf8_lossy(l).into_owned())
+            .collect();
+        assert_eq!(
+            lines,
+            [
+                "[publisher 2] first\n",
+                "[publisher 2] second, \u{fffd} not utf-8\n",
+                "[publisher 2] last without newline\n"
+            ]
+        );
+        // A prefixed child still runs, and its stdout stays the result.
+        let args = ["-c".to_string(), "echo out; echo err >&2".to_string()];
+        let mut p =
+            ManagedProcess::spawn_prefixed("sh 1", Path::new("/bin/sh"), &args).expect("spawn");
+        let (exit, out) = p.finish(Duration::from_secs(60), STOP_GRACE);
+        assert!(exit.success());
+        assert_eq!(out, "out\n");
     }
 
     #[test]

@@ -125,10 +125,12 @@ impl PlotOrderCheck {
                 return Err(PlotRejection::TimeBackwards);
             }
             self.check_jump(radar_index, plot, now_mono_ns)?;
-            if plot.sequence != seq + 1 && std::env::var_os("BORESIGHT_DEBUG_GAPS").is_some() {
-                eprintln!(
-                    "gap radar {} after {} to {}",
-                    plot.radar_id, seq, plot.sequence
+            if plot.sequence != seq + 1 {
+                tracing::debug!(
+                    radar = plot.radar_id,
+                    "sequence gap after {} to {}",
+                    seq,
+                    plot.sequence
                 );
             }
             self.gaps[radar_index] += plot.sequence - seq - 1;

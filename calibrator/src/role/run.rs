@@ -434,8 +434,8 @@ impl StateFile {
         match self.write_now(engine, epoch) {
             Ok(()) => {
                 if self.failing {
-                    eprintln!(
-                        "calibrator: the state is written to {} again (after {} failed writes)",
+                    tracing::info!(
+                        "the state is written to {} again (after {} failed writes)",
                         self.path.display(),
                         self.failures
                     );
@@ -445,7 +445,7 @@ impl StateFile {
             Err(e) => {
                 self.failures += 1;
                 if !self.failing {
-                    eprintln!("calibrator: {e}; the corrections are still published, the write is retried at each publication");
+                    tracing::error!("{e}; the corrections are still published, the write is retried at each publication");
                 }
                 self.failing = true;
                 self.last_error = Some(e.to_string());
@@ -537,17 +537,14 @@ fn load(
                 path: shown.clone(),
                 source,
             })?;
-            eprintln!(
-                "calibrator: resuming from the state at {shown} (epoch {})",
+            tracing::info!(
+                "resuming from the state at {shown} (epoch {})",
                 persisted.epoch
             );
             return Ok((engine, persisted.epoch, true));
         }
         if cfg.resume {
-            eprintln!(
-                "calibrator: no state at {} yet; starting afresh",
-                state.path.display()
-            );
+            tracing::info!("no state at {} yet; starting afresh", state.path.display());
         }
     }
     Ok((

@@ -4,5 +4,6 @@
 
 pub mod cat062_out;
 pub mod run;
+pub mod status;
 
 pub use run::{run, IntegratorReport, IntegratorRoleConfig, IntegratorRoleError};

@@ -106,6 +106,10 @@ pub struct IntegratorReport {
     /// What the CAT062 output lost without stopping fusion (failed sends, a full queue).
     #[serde(default)]
     pub cat062_losses: Option<super::cat062_out::Cat062Losses>,
+    /// Per radar: the times it went silent (no plot while others delivered), for how long,
+    /// and whether it was still silent at the end (`role/status.rs`).
+    #[serde(default)]
+    pub radar_silences: Vec<super::status::RadarSilence>,
     /// Per plot batch, µs: from the newest plot's publication to the integrator taking it
     /// (the hop, plus any queueing), and from taking it to its target updates being sent
     /// (correction lookup, tracking, publication).
@@ -146,6 +150,8 @@ struct Shell {
     arrival_ns: hdrhistogram::Histogram<u64>,
     processing_ns: hdrhistogram::Histogram<u64>,
     tracking_ns: hdrhistogram::Histogram<u64>,
+    /// Plots per radar, silences and the status line.
+    watch: super::status::RadarWatch,
 }
 
 impl Shell {
@@ -273,6 +279,7 @@ impl PlotSink for Shell {
             return;
         }
         let taken = monotonic_ns();
+        self.watch.plots(plots);
         let newest_published = plots.iter().map(|p| p.published_mono_ns).max().unwrap_or(0);
         if newest_published > 0 && newest_published <= taken {
             let _ = self.arrival_ns.record((taken - newest_published).max(1));
@@ -289,6 +296,21 @@ impl PlotSink for Shell {
         let _ = self
             .processing_ns
             .record(monotonic_ns().saturating_sub(taken).max(1));
+    }
+
+    fn flush(&mut self) {
+        self.poll_corrections();
+        let (tracker, cat062) = (&self.tracker, &self.cat062);
+        self.watch
+            .tick(&self.table, || super::status::StatusCounts {
+                tracks: tracker.track_count(),
+                tracks_confirmed: tracker.stats().tracks_confirmed,
+                rejected: tracker.stats().rejected_total(),
+                cat062_dropped: cat062.as_ref().map_or(0, |o| {
+                    let losses = o.stats().1;
+                    losses.queue_full_targets
+                }),
+            });
     }
 }
 
@@ -328,6 +350,7 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         arrival_ns: latency_histogram(),
         processing_ns: latency_histogram(),
         tracking_ns: latency_histogram(),
+        watch: super::status::RadarWatch::new(&cfg.sites, matches!(cfg.delivery, Delivery::Live)),
     };
     // The plots publishers wait for our plot handshake meanwhile, so nothing is missed.
     if !target_handshake(
@@ -345,6 +368,9 @@ pub fn run(cfg: &IntegratorRoleConfig) -> Result<IntegratorReport, IntegratorRol
         ));
     }
     let end = intake.run(&mut shell)?;
+    if end == IntakeEnd::AllStreamsEnded {
+        shell.watch.finish();
+    }
     if let Some(e) = shell.failure.take() {
         return Err(e);
     }
@@ -423,6 +449,7 @@ fn report(
         arrival_us: Percentiles::of(&shell.arrival_ns, NS_PER_US),
         processing_us: Percentiles::of(&shell.processing_ns, NS_PER_US),
         tracking_us: Percentiles::of(&shell.tracking_ns, NS_PER_US),
+        radar_silences: shell.watch.silences(),
         wall_s,
     }
 }
