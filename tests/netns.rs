@@ -24,7 +24,7 @@ use boresight_scenario::Scenario;
 use common::*;
 use std::collections::BTreeMap;
 use std::net::{Ipv4Addr, UdpSocket};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -53,7 +53,13 @@ fn ip(args: &[&str]) -> Result<(), String> {
 struct Site {
     tag: String,
     namespaces: Vec<String>,
-    children: Vec<Child>,
+    children: Vec<Started>,
+}
+
+/// A process started in a namespace; `output` is `None` once it was reaped.
+struct Started {
+    pid: i32,
+    output: Option<std::sync::mpsc::Receiver<std::io::Result<std::process::Output>>>,
 }
 
 impl Site {
@@ -114,7 +120,8 @@ impl Site {
         Ok(ns)
     }
 
-    /// `boresight ARGS…` on `host`; standard output collected, standard error ours.
+    /// `boresight ARGS…` on `host`; standard output collected on a thread while it runs (a
+    /// report larger than a pipe must not block it), standard error ours.
     fn spawn(&mut self, host: &str, args: &[&str]) -> usize {
         let child = Command::new("ip")
             .args(["netns", "exec", &self.ns(host), bin()])
@@ -124,91 +131,100 @@ impl Site {
             .stderr(Stdio::inherit())
             .spawn()
             .expect("ip netns exec boresight");
-        self.children.push(child);
+        // `ip netns exec` execs boresight: the pid is boresight's.
+        let pid = child.id() as i32;
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(child.wait_with_output());
+        });
+        self.children.push(Started {
+            pid,
+            output: Some(rx),
+        });
         self.children.len() - 1
     }
 
-    /// Waits for child `i` (stopped at the deadline), returns its standard output.
+    /// Waits for child `i` (stopped at the deadline), returns its exit code and standard output.
     fn finish(&mut self, i: usize, deadline: Duration) -> (Option<i32>, String) {
-        let start = Instant::now();
         let c = &mut self.children[i];
-        loop {
-            if let Ok(Some(_)) = c.try_wait() {
-                break;
+        let rx = c.output.take().expect("finished once");
+        match rx.recv_timeout(deadline) {
+            Ok(Ok(out)) => (
+                out.status.code(),
+                String::from_utf8_lossy(&out.stdout).into_owned(),
+            ),
+            Ok(Err(e)) => panic!("process {}: {e}", c.pid),
+            Err(_) => {
+                c.output = Some(rx); // the guard stops and reaps it
+                panic!("process {} did not finish within {deadline:?}", c.pid);
             }
-            if start.elapsed() > deadline {
-                // SAFETY: kill(2) on our own child (`ip netns exec` execs boresight: same pid).
-                unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
-                let _ = c.wait();
-                panic!("process {} did not finish within {deadline:?}", c.id());
-            }
-            std::thread::sleep(Duration::from_millis(20));
         }
-        let mut out = String::new();
-        if let Some(mut o) = c.stdout.take() {
-            use std::io::Read as _;
-            let _ = o.read_to_string(&mut out);
-        }
-        (c.wait().ok().and_then(|s| s.code()), out)
     }
 
-    /// Receives on `host` what arrives at each `(group, port)`, until the returned flag is
-    /// set; the thread enters the namespace (setns affects only the calling thread).
+    /// Receives on `host` what arrives at each `(group, port)`, a thread per group (a burst
+    /// to one never overflows another's socket buffer), until [`Receiver::finish`]; each
+    /// thread enters the namespace (setns affects only the calling thread).
     fn receiver(&self, host_index: usize, host: &str, groups: Vec<(Ipv4Addr, u16)>) -> Receiver {
         let ns_path = format!("/run/netns/{}", self.ns(host));
         let iface = Self::addr(host_index);
         let stop = Arc::new(AtomicBool::new(false));
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let flag = stop.clone();
-        let thread = std::thread::spawn(move || {
-            let f = std::fs::File::open(&ns_path).expect("namespace file");
-            // SAFETY: setns on this thread with a namespace file descriptor we hold open.
-            let r = unsafe { libc::setns(std::os::fd::AsRawFd::as_raw_fd(&f), libc::CLONE_NEWNET) };
-            assert_eq!(r, 0, "setns: {}", std::io::Error::last_os_error());
-            let sockets: Vec<UdpSocket> = groups
-                .iter()
-                .map(|(group, port)| {
-                    let s = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, *port)).expect("bind");
-                    s.join_multicast_v4(group, &iface).expect("join");
-                    s.set_read_timeout(Some(Duration::from_millis(50)))
+        let threads = groups
+            .into_iter()
+            .map(|(group, port)| {
+                let (flag, ready, ns_path) = (stop.clone(), ready_tx.clone(), ns_path.clone());
+                std::thread::spawn(move || {
+                    let f = std::fs::File::open(&ns_path).expect("namespace file");
+                    // SAFETY: setns on this thread with a namespace descriptor we hold open.
+                    let r = unsafe {
+                        libc::setns(std::os::fd::AsRawFd::as_raw_fd(&f), libc::CLONE_NEWNET)
+                    };
+                    assert_eq!(r, 0, "setns: {}", std::io::Error::last_os_error());
+                    let s = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, port)).expect("bind");
+                    s.join_multicast_v4(&group, &iface).expect("join");
+                    s.set_read_timeout(Some(Duration::from_millis(20)))
                         .expect("timeout");
-                    s
-                })
-                .collect();
-            let _ = ready_tx.send(());
-            let mut got: Vec<Vec<Vec<u8>>> = vec![Vec::new(); sockets.len()];
-            let mut buf = vec![0u8; 65_536];
-            while !flag.load(Ordering::Relaxed) {
-                for (k, s) in sockets.iter().enumerate() {
-                    while let Ok((n, _)) = s.recv_from(&mut buf) {
-                        got[k].push(buf[..n].to_vec());
+                    let _ = ready.send(());
+                    let mut got = Vec::new();
+                    let mut buf = vec![0u8; 65_536];
+                    while !flag.load(Ordering::Relaxed) {
+                        if let Ok((n, _)) = s.recv_from(&mut buf) {
+                            got.push(buf[..n].to_vec());
+                        }
                     }
-                }
-            }
-            got
-        });
-        ready_rx
-            .recv_timeout(Duration::from_secs(10))
-            .expect("receiver ready");
-        Receiver { stop, thread }
+                    got
+                })
+            })
+            .collect::<Vec<_>>();
+        for _ in &threads {
+            ready_rx
+                .recv_timeout(Duration::from_secs(10))
+                .expect("receiver ready");
+        }
+        Receiver { stop, threads }
     }
 }
 
 impl Drop for Site {
     fn drop(&mut self) {
-        for c in &mut self.children {
-            if let Ok(None) = c.try_wait() {
-                // SAFETY: kill(2) on our own child, not yet reaped.
-                unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
-            }
+        let running: Vec<&Started> = self
+            .children
+            .iter()
+            .filter(|c| c.output.is_some())
+            .collect();
+        for c in &running {
+            // SAFETY: kill(2) on our own child, not yet reaped (its thread reaps it).
+            unsafe { libc::kill(c.pid, libc::SIGTERM) };
         }
         let deadline = Instant::now() + Duration::from_secs(5);
-        for c in &mut self.children {
-            while Instant::now() < deadline && matches!(c.try_wait(), Ok(None)) {
-                std::thread::sleep(Duration::from_millis(20));
+        for c in &running {
+            let rx = c.output.as_ref().expect("running");
+            let left = deadline.saturating_duration_since(Instant::now());
+            if rx.recv_timeout(left).is_err() {
+                // SAFETY: as above; SIGKILL, then its thread reaps it.
+                unsafe { libc::kill(c.pid, libc::SIGKILL) };
+                let _ = rx.recv_timeout(Duration::from_secs(5));
             }
-            let _ = c.kill();
-            let _ = c.wait();
         }
         for ns in self.namespaces.iter().rev() {
             let _ = ip(&["netns", "del", ns]);
@@ -218,13 +234,17 @@ impl Drop for Site {
 
 struct Receiver {
     stop: Arc<AtomicBool>,
-    thread: std::thread::JoinHandle<Vec<Vec<Vec<u8>>>>,
+    threads: Vec<std::thread::JoinHandle<Vec<Vec<u8>>>>,
 }
 
 impl Receiver {
+    /// The datagrams of each group, in the order given.
     fn finish(self) -> Vec<Vec<Vec<u8>>> {
         self.stop.store(true, Ordering::Relaxed);
-        self.thread.join().expect("receiver thread")
+        self.threads
+            .into_iter()
+            .map(|t| t.join().expect("receiver thread"))
+            .collect()
     }
 }
 
@@ -350,7 +370,7 @@ fn radar_heads_fusion_pair_and_consumer_on_four_hosts() {
         sent.insert(
             id,
             (
-                r["publisher"]["plots_published"].as_u64().expect("plots"),
+                r["plots_published"].as_u64().expect("plots"),
                 r["emit"]["datagrams"].as_u64().expect("datagrams"),
             ),
         );
@@ -372,7 +392,7 @@ fn radar_heads_fusion_pair_and_consumer_on_four_hosts() {
             .as_array()
             .expect("publishers")
         {
-            let id = p["publisher"]["radar_id"].as_u64().expect("radar id") as u16;
+            let id = p["radar_id"].as_u64().expect("radar id") as u16;
             let (plots, datagrams) = sent[&id];
             assert_eq!(
                 p["source"]["plots"].as_u64(),
