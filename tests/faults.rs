@@ -1183,7 +1183,6 @@ fn forged_values_in_shared_memory_are_refused_counted_and_no_radar_is_lost() {
     let out = integrator.finish(Duration::from_secs(120));
     std::mem::forget(guard);
     drop(publishers);
-    drop(new_publisher);
     drop(corrections);
     drop(c_notifier);
     drop(notifier);
