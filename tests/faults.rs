@@ -1352,7 +1352,8 @@ fn roles_started_by_hand_with_their_defaults_on_recordings_lose_nothing() {
         .iter()
         .map(|o| {
             let r = json(&o.stdout);
-            r["publisher"]["plots_published"]
+            // The feed's report has the publisher's figures flattened beside `source`.
+            r["plots_published"]
                 .as_u64()
                 .unwrap_or_else(|| panic!("{r}"))
         })

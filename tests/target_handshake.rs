@@ -86,8 +86,10 @@ fn a_consumer_that_subscribes_late_is_waited_for_and_answered() {
     std::thread::sleep(Duration::from_millis(200));
     unsafe { libc::kill(pid, libc::SIGTERM) };
     let out = integrator.finish(Duration::from_secs(20));
-    assert!(
-        out.status.success(),
+    // A hand-started role ends a SIGTERM with 143 after its report (docs/deploying.md).
+    assert_eq!(
+        out.status.code(),
+        Some(143),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
