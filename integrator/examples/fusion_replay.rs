@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p boresight-integrator --example fusion_replay -- SCENARIO.toml
 //!  [--uncorrected] [--mofn] [--no-codes] [--no-false-plots] [--no-range-time] [--no-isa] [--no-delay]
-//!  [--breaks] [--trace AIRCRAFT --from S --to S]`
+//!  [--no-height-from-ranges] [--breaks] [--trace AIRCRAFT --from S --to S]`
 //!
 //! `--breaks`: per aircraft shown by more than one track, each track's plots of it and how it
 //! ended (stderr); `--trace`: every update carrying a plot of one aircraft in a time span.
@@ -57,6 +57,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     if flag("--mofn") {
         config.initiation = InitiationConfig::MofN;
+    }
+    if flag("--no-height-from-ranges") {
+        config.height_from_ranges = false;
     }
     if let Some(f) = args
         .iter()

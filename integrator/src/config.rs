@@ -129,6 +129,10 @@ pub struct TrackerConfig {
     /// σ of a track's altitude when it places a plot without a flight level, metres
     /// ([`crate::measurement`]).
     pub track_altitude_sigma_m: f64,
+    /// A confirmed track without a flight level learns its height from pairs of radars'
+    /// slant ranges ([`crate::height`]) and places its heightless plots there. `false`: at
+    /// the assumed altitude, as a plot without a track.
+    pub height_from_ranges: bool,
     /// A tentative track about to be confirmed whose position is within this squared
     /// Mahalanobis distance of a confirmed track's prediction (the two position covariances
     /// summed) is a second track of that aircraft and is dropped instead.
@@ -214,6 +218,7 @@ impl TrackerConfig {
             clutter: ClutterConfig::default(),
             use_codes: true,
             track_altitude_sigma_m: 300.0,
+            height_from_ranges: true,
             // χ²₂ at 99.9 %.
             duplicate_gate_d2: 13.8,
             max_gate_radius_m: 10_000.0,

@@ -23,6 +23,10 @@ pub struct TrackView<'a> {
     pub(crate) index: &'a UniformGrid<GateBounds>,
     /// Newest measurement time processed, UTC ns.
     pub clock_utc_ns: i64,
+    /// A plot without a flight level placed again at a track's height (its altitude, or the
+    /// height its radars' ranges agree on), for that track's gate; `None` when the track has
+    /// no height or the plot has a flight level (`Tracker::placed_for_track`).
+    pub(crate) place_for_track: &'a dyn Fn(&Measurement, &Track) -> Option<Measurement>,
 }
 
 /// How many candidate tracks a call predicted and gated exactly, and how many the cheap

@@ -51,6 +51,7 @@ pub mod corrector;
 pub mod deleter;
 pub mod evaluate;
 pub mod gate;
+pub(crate) mod height;
 pub mod hypothesiser;
 pub mod identity;
 pub mod initiator;

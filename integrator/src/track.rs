@@ -1,6 +1,7 @@
 //! One system track: its filter state, the plots it holds over the out-of-sequence window, and
 //! its bookkeeping (confirmation, identity, altitude).
 
+use crate::height::HeightFromRanges;
 use crate::identity::TrackIdentity;
 use crate::initiator::{Confirmation, Initiator, MofN};
 use crate::predictor::Predictor;
@@ -69,6 +70,8 @@ pub(crate) struct Track {
     mode_s: ModeS,
     /// Measurement time and code of the newest plot with a Mode 3/A code.
     mode_3a: Option<(i64, u16)>,
+    /// Without a flight level: the height its radars' slant ranges agree on.
+    pub height_from_ranges: HeightFromRanges,
     /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
     /// at every change of state.
     pub bound: GateBounds,
@@ -100,6 +103,7 @@ impl Track {
             altitude: None,
             mode_s: ModeS::Unknown,
             mode_3a: None,
+            height_from_ranges: HeightFromRanges::default(),
             bound: GateBounds {
                 current: MotionBound::of(&state),
                 previous: None,

@@ -138,6 +138,9 @@ pub struct TrackerStats {
     pub pairs_forbidden_by_codes: u64,
     /// Plots without a flight level fused at their track's altitude ([`crate::measurement`]).
     pub plots_placed_at_track_height: u64,
+    /// Of those, plots of a track without a flight level placed at the height its radars'
+    /// slant ranges agree on ([`crate::height`]).
+    pub plots_placed_at_height_from_ranges: u64,
     /// Tentative tracks dropped at confirmation as a second track of an aircraft a confirmed
     /// track shows, and those that took over a confirmed track of their Mode S address.
     pub duplicate_tracks_dropped: u64,
@@ -411,11 +414,15 @@ impl Tracker {
         self.advance(newest, &mut out);
 
         let mut hypotheses = Vec::new();
+        let (model, sites, config) = (&self.model, &self.sites, &self.config);
+        let place_for_track =
+            |m: &Measurement, t: &Track| placed_for_track(model, sites, config, m, t);
         for (i, m) in batch.iter().enumerate() {
             let view = TrackView {
                 tracks: &self.tracks,
                 index: &self.index,
                 clock_utc_ns: self.clock_utc_ns,
+                place_for_track: &place_for_track,
             };
             let counts = self.hypothesiser.hypothesise(i, m, &view, &mut hypotheses);
             self.stats.candidates_predicted += counts.predicted;
@@ -514,37 +521,13 @@ impl Tracker {
         })
     }
 
-    /// A plot without a flight level, to be fused into a track with an altitude: placed again
-    /// at that altitude (σ = `track_altitude_sigma_m`) instead of the assumed one. Unchanged
-    /// when it has a flight level, the track has none, or that geometry is impossible.
+    /// [`placed_for_track`] with the tracker's model.
     fn at_track_height(
         &self,
         m: Measurement,
-        track_altitude_m: Option<f64>,
+        track_height: Option<(f64, f64)>,
     ) -> Option<Measurement> {
-        if m.origin.altitude_m.is_some() {
-            return None;
-        }
-        let h = track_altitude_m?;
-        let site = self.sites.get(m.origin.radar_index)?;
-        let p = m.origin.polar;
-        let corrected = CorrectedPlot {
-            slant_range_m: p.slant_range_m,
-            azimuth: Azimuth::from_radians(p.azimuth_rad),
-            t_utc_ns: m.t_utc_ns,
-            bias_sigma_rad: p.bias_sigma_rad,
-            range_bias_sigma_m: p.range_bias_sigma_m,
-            applied: AppliedCorrection::None,
-        };
-        let placed = self
-            .model
-            .measure_at_height(site, &corrected, h, self.config.track_altitude_sigma_m)
-            .ok()?;
-        Some(Measurement {
-            z: placed.z,
-            r: placed.r,
-            ..m
-        })
+        place_at_height(&self.model, &self.sites, m, track_height)
     }
 
     fn scan_ns(&self, radar_index: usize) -> i64 {
@@ -555,12 +538,38 @@ impl Tracker {
     /// evidence included), the track score's evidence.
     fn update_track(&mut self, id: u64, m: Measurement, nll: f64, out: &mut Vec<Target>) -> bool {
         let window_ns = (self.config.oosm_window_s * 1e9) as i64;
-        let Some(altitude) = self.tracks.get(&id).map(|t| t.known_altitude_m()) else {
+        let Some(track) = self.tracks.get(&id) else {
             return false;
         };
-        let m = match self.at_track_height(m, altitude) {
+        if track.known_altitude_m().is_none()
+            && m.origin.altitude_m.is_none()
+            && track.confirmed
+            && self.config.height_from_ranges
+        {
+            let s = track.state_at(m.t_utc_ns, &self.predictor).combined();
+            let velocity_cov = s.p.fixed_view::<2, 2>(2, 2).into_owned();
+            if let Some(track) = self.tracks.get_mut(&id) {
+                track.height_from_ranges.learn(
+                    &self.model,
+                    &self.sites,
+                    &m,
+                    s.velocity(),
+                    velocity_cov,
+                    self.model.assumed_altitude_m,
+                );
+            }
+        }
+        let Some(track) = self.tracks.get(&id) else {
+            return false;
+        };
+        let height = track_height(&self.model, &self.config, track, m.t_utc_ns);
+        let from_ranges = height.is_some() && track.known_altitude_m().is_none();
+        let m = match self.at_track_height(m, height) {
             Some(placed) => {
                 self.stats.plots_placed_at_track_height += 1;
+                if from_ranges {
+                    self.stats.plots_placed_at_height_from_ranges += 1;
+                }
                 placed
             }
             None => m,
@@ -950,4 +959,80 @@ impl Tracker {
             _reserved2: [0; 6],
         }
     }
+}
+
+/// The height a track places its plots without a flight level at, with its σ: its newest
+/// altitude (σ = `track_altitude_sigma_m`), else the height its radars' slant ranges agree on
+/// once that is better known than the assumed one ([`crate::height`]).
+fn track_height(
+    model: &StereographicMeasurementModel,
+    config: &TrackerConfig,
+    track: &Track,
+    t_utc_ns: i64,
+) -> Option<(f64, f64)> {
+    match track.known_altitude_m() {
+        Some(h) => Some((h, config.track_altitude_sigma_m)),
+        None if config.height_from_ranges => track
+            .height_from_ranges
+            .at(t_utc_ns)
+            .filter(|&(_, sigma)| sigma < model.assumed_altitude_sigma_m),
+        None => None,
+    }
+}
+
+/// A plot without a flight level placed again, for the gate of a track without a flight
+/// level, at the height that track's radars agree on ([`crate::height`]); `None` when the
+/// plot has a flight level, the track has one (a track's Mode C is pressure altitude: at
+/// `track_altitude_sigma_m` it would gate primary plots too tightly where the air is not
+/// standard, measured: splits 0.05 % → 0.4 % on `scenarios/realistic.toml`) or no height
+/// yet, or the geometry is impossible.
+fn placed_for_track(
+    model: &StereographicMeasurementModel,
+    sites: &[SiteModel],
+    config: &TrackerConfig,
+    m: &Measurement,
+    track: &Track,
+) -> Option<Measurement> {
+    if m.origin.altitude_m.is_some() || track.known_altitude_m().is_some() {
+        return None;
+    }
+    place_at_height(
+        model,
+        sites,
+        *m,
+        track_height(model, config, track, m.t_utc_ns),
+    )
+}
+
+/// Plot `m` without a flight level placed at `height` = (h, σ_h) instead of the assumed
+/// one. Unchanged (`None`) when it has a flight level, there is no height, or that geometry
+/// is impossible.
+fn place_at_height(
+    model: &StereographicMeasurementModel,
+    sites: &[SiteModel],
+    m: Measurement,
+    height: Option<(f64, f64)>,
+) -> Option<Measurement> {
+    if m.origin.altitude_m.is_some() {
+        return None;
+    }
+    let (h, sigma_h_m) = height?;
+    let site = sites.get(m.origin.radar_index)?;
+    let p = m.origin.polar;
+    let corrected = CorrectedPlot {
+        slant_range_m: p.slant_range_m,
+        azimuth: Azimuth::from_radians(p.azimuth_rad),
+        t_utc_ns: m.t_utc_ns,
+        bias_sigma_rad: p.bias_sigma_rad,
+        range_bias_sigma_m: p.range_bias_sigma_m,
+        applied: AppliedCorrection::None,
+    };
+    let placed = model
+        .measure_at_height(site, &corrected, h, sigma_h_m)
+        .ok()?;
+    Some(Measurement {
+        z: placed.z,
+        r: placed.r,
+        ..m
+    })
 }

@@ -352,8 +352,9 @@ fn the_realistic_scenario_gives_about_one_track_per_aircraft() {
         st.duplicate_tracks_dropped > 0 && st.tracks_handed_over > 0,
         "{st:?}"
     );
-    // Measured 1.033 (62 tracks for 60 aircraft: the non-cooperative aircraft 47's heightless
-    // plots break its track twice), split 0.04 %, completeness 99.8 %. Issue 13's goal: ≤ 1.05.
+    // Measured 1.000 (60 tracks for 60 aircraft; 1.033 before the non-cooperative aircraft
+    // 47's track learned its height from its radars' ranges), split 0.03 %, completeness
+    // 99.8 %. Issue 13's goal: ≤ 1.05.
     assert!(m.confirmed_tracks_per_aircraft <= 1.05, "{m:?}");
     assert!(
         m.split_rate <= 0.005 && m.false_merge_rate <= 0.005,
@@ -363,4 +364,49 @@ fn the_realistic_scenario_gives_about_one_track_per_aircraft() {
         m.completeness >= 0.97 && m.false_track_time_fraction <= 0.005,
         "{m:?}"
     );
+}
+
+#[test]
+fn a_non_cooperative_aircraft_keeps_one_track_at_the_height_its_radars_agree_on() {
+    // scenarios/realistic.toml's aircraft 47 is non-cooperative: primary plots only, no Mode
+    // C, at about 10 km, 15 minutes in view of three radars. Placed at the assumed 6 km its
+    // plots are 0.5–1 km off along each radar's line of sight, differently for each radar.
+    let s = scenario(REALISTIC, |_| {});
+    let plots = one_aircraft(&s, 47);
+    assert!(plots.len() > 400);
+    assert!(plots.iter().all(|p| !p.has(PlotFlags::FLIGHT_LEVEL_VALID)));
+    let run = SimulatedRun::of(&s);
+    let confirmed_tracks = |out: &[Target]| {
+        let ids: std::collections::BTreeSet<u64> = confirmed(out).map(|t| t.track_id).collect();
+        ids.len()
+    };
+    let worst_error_m = |out: &[Target]| {
+        confirmed(out)
+            .filter_map(|t| {
+                let p = run.position(47, t.time_utc_ns)?;
+                Some((t.x_m - p.x_m).hypot(t.y_m - p.y_m))
+            })
+            .fold(0.0, f64::max)
+    };
+    let (learned, st, _) = replay(&s, TrackerConfig::default(), &plots);
+    assert!(st.plots_placed_at_height_from_ranges > 350, "{st:?}");
+    let without = TrackerConfig {
+        height_from_ranges: false,
+        ..TrackerConfig::default()
+    };
+    let (assumed, st_assumed, _) = replay(&s, without, &plots);
+    assert_eq!(st_assumed.plots_placed_at_height_from_ranges, 0);
+    let (n_learned, n_assumed) = (confirmed_tracks(&learned), confirmed_tracks(&assumed));
+    let (e_learned, e_assumed) = (worst_error_m(&learned), worst_error_m(&assumed));
+    eprintln!(
+        "aircraft 47: {n_learned} track(s), worst error {e_learned:.0} m at the learned \
+         height; {n_assumed}, {e_assumed:.0} m at the assumed one"
+    );
+    // Measured: 2 tracks, worst error 792 m, against 4 and 1,521 m. Alone, without the
+    // scenario's false plots, the false-plot density is learned low and one stray plot's
+    // tentative track confirms; in the whole scenario the aircraft has one track (the
+    // realistic test below: 60 tracks for 60 aircraft).
+    assert!(n_learned <= 2, "{n_learned} tracks");
+    assert!(n_assumed > n_learned, "{n_assumed} against {n_learned}");
+    assert!(e_learned < e_assumed, "{e_learned} m against {e_assumed} m");
 }

@@ -69,9 +69,13 @@ impl Hypothesiser for DistanceHypothesiser {
         let limits = self.limits;
         let prefilter = self.use_prefilter;
         let mut counts = CandidateCounts::default();
+        // A plot without a flight level is gated at each track's height, not where it was
+        // placed: the cheap bound, computed for the placement, is not a bound for it.
+        let heightless = m.origin.altitude_m.is_none();
         let mut may_admit = |b: &GateBounds| {
-            let may =
-                !prefilter || b.may_admit(&m.z, m.t_utc_ns, r_trace_m2, &limits, gate_radius_m);
+            let may = !prefilter
+                || heightless
+                || b.may_admit(&m.z, m.t_utc_ns, r_trace_m2, &limits, gate_radius_m);
             counts.excluded += u64::from(!may);
             may
         };
@@ -101,6 +105,12 @@ impl Hypothesiser for DistanceHypothesiser {
             };
             counts.predicted += 1;
             let predicted = track.state_at(m.t_utc_ns, &self.predictor);
+            let at_height = if heightless {
+                (tracks.place_for_track)(m, track)
+            } else {
+                None
+            };
+            let m = at_height.as_ref().unwrap_or(m);
             let Some(mps) = self.updater.predict_measurement(&predicted, m) else {
                 continue;
             };
