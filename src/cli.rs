@@ -288,6 +288,11 @@ struct BenchAccuracyArgs {
     /// `--min-crossing-angle-deg` override it.
     #[arg(long)]
     calibrator_config: Option<PathBuf>,
+    /// Multiplies the simulator's plot noise (range and azimuth σ of every radar) by this,
+    /// the calibrator keeping the scenario's σ: 0 gives noise-free plots with every other
+    /// impairment on (a model error then shows in one seed).
+    #[arg(long, default_value_t = 1.0)]
+    plot_noise_scale: f64,
     /// Print the report as one JSON object on standard output.
     #[arg(long)]
     json: bool,
@@ -644,6 +649,7 @@ fn bench_accuracy(args: BenchAccuracyArgs) -> anyhow::Result<ExitCode> {
         estimator,
         scenarios,
         calibrator_config,
+        plot_noise_scale,
         json,
     } = args;
     let base: boresight_calibrator::CalibratorConfig = match &calibrator_config {
@@ -680,7 +686,8 @@ fn bench_accuracy(args: BenchAccuracyArgs) -> anyhow::Result<ExitCode> {
         ..base
     };
     let started = std::time::Instant::now();
-    let report = accuracy::run_with_config(&args, &config)?;
+    let options = accuracy::SimulationOptions { plot_noise_scale };
+    let report = accuracy::run_with_options(&args, &config, &options)?;
     if json {
         print_json(&report)?;
     } else {

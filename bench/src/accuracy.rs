@@ -456,6 +456,40 @@ pub fn run_with_config(
     args: &AccuracyArgs,
     config: &CalibratorConfig,
 ) -> anyhow::Result<AccuracyReport> {
+    run_with_options(args, config, &SimulationOptions::default())
+}
+
+/// What the simulated plots differ in from the scenario the calibrator is configured with
+/// (investigations only; the default changes nothing).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimulationOptions {
+    /// The simulator's plot noise (every radar's SSR and primary σ of range and azimuth) is
+    /// multiplied by this; the calibrator keeps the scenario's σ. 0: noise-free plots with
+    /// every other impairment (biases, offsets, gains, clocks, atmosphere, Mode C steps,
+    /// transponder delays, false plots, reflections) as the scenario has it, so that an
+    /// error of the model shows in one seed instead of hiding in the noise of 200.
+    pub plot_noise_scale: f64,
+}
+
+impl Default for SimulationOptions {
+    fn default() -> Self {
+        Self {
+            plot_noise_scale: 1.0,
+        }
+    }
+}
+
+/// [`run_with_config`] with plots simulated as `options` say.
+pub fn run_with_options(
+    args: &AccuracyArgs,
+    config: &CalibratorConfig,
+    options: &SimulationOptions,
+) -> anyhow::Result<AccuracyReport> {
+    anyhow::ensure!(
+        options.plot_noise_scale.is_finite() && options.plot_noise_scale >= 0.0,
+        "the plot noise scale must be finite and at least 0, not {}",
+        options.plot_noise_scale
+    );
     anyhow::ensure!(args.seeds > 0, "at least one seed is needed");
     anyhow::ensure!(
         !args.scenarios.is_empty(),
@@ -468,7 +502,7 @@ pub fn run_with_config(
     };
     let mut scenarios = Vec::with_capacity(args.scenarios.len());
     for (name, scenario) in &args.scenarios {
-        let runs = run_scenario(scenario, args.seeds, args.first_seed, threads, config)
+        let runs = run_scenario(scenario, args.seeds, args.first_seed, threads, config, options)
             .with_context(|| format!("scenario {name}"))?;
         scenarios.push(summarise(name, scenario, &runs));
     }
@@ -491,6 +525,7 @@ fn run_scenario(
     first_seed: u64,
     threads: usize,
     config: &CalibratorConfig,
+    options: &SimulationOptions,
 ) -> anyhow::Result<Vec<RunResult>> {
     let n = seeds as usize;
     let slots: Mutex<Vec<Option<anyhow::Result<RunResult>>>> =
@@ -505,7 +540,7 @@ fn run_scenario(
                 }
                 let seed = first_seed.wrapping_add(k as u64);
                 let result =
-                    run_once(scenario, seed, config).with_context(|| format!("seed {seed}"));
+                    run_once(scenario, seed, config, options).with_context(|| format!("seed {seed}"));
                 // A worker that panicked poisons the lock; the scope re-raises its panic anyway,
                 // so the others just go on storing their results.
                 slots
@@ -559,11 +594,21 @@ fn run_once(
     scenario: &Scenario,
     seed: u64,
     config: &CalibratorConfig,
+    options: &SimulationOptions,
 ) -> anyhow::Result<RunResult> {
     let mut s = scenario.clone();
     s.seed = seed;
-    // The plots in the order the calibrator role processes them in behind its watermarks.
-    let SimulatedRun { world, plots } = SimulatedRun::of(&s);
+    // The plots in the order the calibrator role processes them in behind its watermarks;
+    // the calibrator below is configured from `s`, the simulator from its scaled copy.
+    let mut simulated = s.clone();
+    let k = options.plot_noise_scale;
+    for r in &mut simulated.radars {
+        r.site.sigma_range_m *= k;
+        r.site.sigma_azimuth_rad *= k;
+        r.psr_sigma_range_m *= k;
+        r.psr_sigma_azimuth_rad *= k;
+    }
+    let SimulatedRun { world, plots } = SimulatedRun::of(&simulated);
     let mut specs: Vec<&boresight_scenario::RadarSpec> = s.radars.iter().collect();
     specs.sort_by_key(|r| r.site.id);
     let noise = plot_noise_means(&specs, &world, &plots);

@@ -42,7 +42,7 @@
 //! independent plane model is what its σ is checked against.
 
 use boresight_geo::PlaneXy;
-use nalgebra::{DMatrix, Matrix2, Vector2};
+use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::estimator::aircraft_effect::{AircraftEffects, SampleEffect};
@@ -195,8 +195,22 @@ pub fn joint_sample_information(
     joint_sample_information_with_delay(target, radars, layout).map(|(info, _, _)| info)
 }
 
+/// Most radars a sample holds ([`crate::sync`]): the per-sample matrices of up to this many
+/// live on the stack.
+const STACK_RADARS: usize = 3;
+/// Columns of H (position and height, the radars' parameters, the atmosphere, the delay) and
+/// rows (range and azimuth per radar, the height prior) for [`STACK_RADARS`].
+const STACK_COLUMNS: usize = 3 + PARAMETERS_PER_RADAR * STACK_RADARS + ATMOSPHERE_PARAMETERS + 1;
+const STACK_ROWS: usize = 2 * STACK_RADARS + 1;
+
 /// As [`joint_sample_information`], and the transponder delay's column (1 in every range
 /// row, [`crate::estimator::aircraft_effect`]) after the position is eliminated: J_βd, J_dd.
+///
+/// Why by hand and not with nalgebra's dynamic matrices: this runs once per sample used and
+/// H is 7 × 18 with at most 8 non-zero entries a row; the dense product and its allocations
+/// were a fifth of the calibrator's instructions (callgrind, docs/accuracy.md). Up to
+/// [`STACK_RADARS`] radars every matrix is on the stack; J = Hᵀ W H sums only the non-zero
+/// entries of each row.
 pub fn joint_sample_information_with_delay(
     target: &JointCrlbTarget,
     radars: &[JointCrlbRadar],
@@ -208,6 +222,28 @@ pub fn joint_sample_information_with_delay(
     let per_radar = PARAMETERS_PER_RADAR * m;
     let cols = per_radar + ATMOSPHERE_PARAMETERS;
     let rows = 2 * m + usize::from(height_sigma.is_some());
+    let width = d + cols + 1;
+    let mut h_stack = [0.0; STACK_ROWS * STACK_COLUMNS];
+    let mut j_stack = [0.0; STACK_COLUMNS * STACK_COLUMNS];
+    let (mut h_heap, mut j_heap);
+    let (h, j): (&mut [f64], &mut [f64]) = if m <= STACK_RADARS {
+        (
+            &mut h_stack[..rows * width],
+            &mut j_stack[..width * width],
+        )
+    } else {
+        h_heap = vec![0.0; rows * width];
+        j_heap = vec![0.0; width * width];
+        (&mut h_heap, &mut j_heap)
+    };
+    let mut w_stack = [0.0; STACK_ROWS];
+    let mut w_heap;
+    let w: &mut [f64] = if m <= STACK_RADARS {
+        &mut w_stack[..rows]
+    } else {
+        w_heap = vec![0.0; rows];
+        &mut w_heap
+    };
     let atmosphere = layout.atmosphere;
     let (offset_col, isa_col) = (
         d + per_radar + AtmosphereParameter::HeightOffset.slot(),
@@ -216,8 +252,6 @@ pub fn joint_sample_information_with_delay(
     let per_kelvin = target.height_per_kelvin_m;
     // H over (p, β, d), and the weights.
     let delay_col = d + cols;
-    let mut h = DMatrix::zeros(rows, d + cols + 1);
-    let mut w = vec![0.0; rows];
     let (tx, ty) = (target.position.x_m, target.position.y_m);
     for (i, r) in radars.iter().enumerate() {
         let (dx, dy) = (tx - r.site.x_m, ty - r.site.y_m);
@@ -230,57 +264,127 @@ pub fn joint_sample_information_with_delay(
         let scale = (1.0 - dh / MEAN_EARTH_RADIUS_M) / rho;
         let grad_range = [scale * dx, scale * dy];
         let grad_az = [dy / ground2, -dx / ground2];
-        let (rr, ra) = (2 * i, 2 * i + 1);
-        h[(rr, delay_col)] = 1.0;
-        h[(rr, 0)] = grad_range[0];
-        h[(rr, 1)] = grad_range[1];
-        h[(ra, 0)] = grad_az[0];
-        h[(ra, 1)] = grad_az[1];
+        let (rr, ra) = (2 * i * width, (2 * i + 1) * width);
+        h[rr + delay_col] = 1.0;
+        h[rr] = grad_range[0];
+        h[rr + 1] = grad_range[1];
+        h[ra] = grad_az[0];
+        h[ra + 1] = grad_az[1];
         if d == 3 {
-            h[(rr, 2)] = dh / rho;
+            h[rr + 2] = dh / rho;
         } else if atmosphere {
-            h[(rr, offset_col)] = dh / rho;
-            h[(rr, isa_col)] = dh / rho * per_kelvin;
+            h[rr + offset_col] = dh / rho;
+            h[rr + isa_col] = dh / rho * per_kelvin;
         }
         let c = d + PARAMETERS_PER_RADAR * i;
-        h[(ra, c + JointParameterKind::AzimuthBias.slot())] = 1.0;
+        h[ra + c + JointParameterKind::AzimuthBias.slot()] = 1.0;
         if layout.range_offset {
-            h[(rr, c + JointParameterKind::RangeOffset.slot())] = 1.0;
+            h[rr + c + JointParameterKind::RangeOffset.slot()] = 1.0;
         }
         if layout.range_gain {
-            h[(rr, c + JointParameterKind::RangeGain.slot())] = rho * 1e-6;
+            h[rr + c + JointParameterKind::RangeGain.slot()] = rho * 1e-6;
         }
         if let Some(v) = target.velocity_mps.filter(|_| layout.time_offset) {
             let t = c + JointParameterKind::TimeOffset.slot();
-            h[(rr, t)] = -(grad_range[0] * v[0] + grad_range[1] * v[1]);
-            h[(ra, t)] = -(grad_az[0] * v[0] + grad_az[1] * v[1]);
+            h[rr + t] = -(grad_range[0] * v[0] + grad_range[1] * v[1]);
+            h[ra + t] = -(grad_az[0] * v[0] + grad_az[1] * v[1]);
         }
-        w[rr] = 1.0 / (r.sigma_range_m * r.sigma_range_m);
-        w[ra] = 1.0 / (r.sigma_azimuth_rad * r.sigma_azimuth_rad);
+        w[2 * i] = 1.0 / (r.sigma_range_m * r.sigma_range_m);
+        w[2 * i + 1] = 1.0 / (r.sigma_azimuth_rad * r.sigma_azimuth_rad);
     }
     if let Some(sigma) = height_sigma {
-        h[(2 * m, 2)] = 1.0;
+        let rh = 2 * m * width;
+        h[rh + 2] = 1.0;
         w[2 * m] = 1.0 / (sigma * sigma);
         if atmosphere {
-            h[(2 * m, offset_col)] = -1.0;
-            h[(2 * m, isa_col)] = -per_kelvin;
+            h[rh + offset_col] = -1.0;
+            h[rh + isa_col] = -per_kelvin;
         }
     }
     if !(h.iter().all(|v| v.is_finite()) && w.iter().all(|v| v.is_finite() && *v > 0.0)) {
         return None;
     }
-    let wh = DMatrix::from_fn(rows, d + cols + 1, |r, c| w[r] * h[(r, c)]);
-    let j = h.transpose() * wh;
-    let jpp = j.view((0, 0), (d, d)).into_owned();
-    let jbp = j.view((d, 0), (cols + 1, d)).into_owned();
-    let jbb = j.view((d, d), (cols + 1, cols + 1)).into_owned();
-    let inv = jpp.try_inverse()?;
-    let info = jbb - &jbp * inv * jbp.transpose();
-    let out: Vec<f64> = (0..cols * cols)
-        .map(|k| info[(k / cols, k % cols)])
-        .collect();
-    let l_ab: Vec<f64> = (0..cols).map(|k| info[(k, cols)]).collect();
-    let l_aa = info[(cols, cols)];
+    // J = Hᵀ W H over each row's non-zero entries (the upper triangle, then mirrored).
+    let mut nz = [0usize; STACK_COLUMNS];
+    for (row, &wr) in h.chunks_exact(width).zip(w.iter()) {
+        let mut count = 0;
+        for (c, &v) in row.iter().enumerate() {
+            if v != 0.0 {
+                if count < nz.len() {
+                    nz[count] = c;
+                }
+                count += 1;
+            }
+        }
+        if count > nz.len() {
+            // More non-zero entries than the stack list holds (many radars): all of them.
+            for a in 0..width {
+                let wa = wr * row[a];
+                for b in a..width {
+                    j[a * width + b] += wa * row[b];
+                }
+            }
+            continue;
+        }
+        for (k, &a) in nz[..count].iter().enumerate() {
+            let wa = wr * row[a];
+            for &b in &nz[k..count] {
+                j[a * width + b] += wa * row[b];
+            }
+        }
+    }
+    for a in 0..width {
+        for b in 0..a {
+            j[a * width + b] = j[b * width + a];
+        }
+    }
+    // J_pp⁻¹ (2 × 2 or 3 × 3), then info = J_ββ − J_βp J_pp⁻¹ J_pβ over the columns after p.
+    let mut inv = [[0.0; 3]; 3];
+    if d == 3 {
+        let jpp = nalgebra::Matrix3::from_fn(|a, b| j[a * width + b]);
+        let i3 = jpp.try_inverse()?;
+        for (a, row) in inv.iter_mut().enumerate() {
+            for (b, v) in row.iter_mut().enumerate() {
+                *v = i3[(a, b)];
+            }
+        }
+    } else {
+        let jpp = Matrix2::from_fn(|a, b| j[a * width + b]);
+        let i2 = jpp.try_inverse()?;
+        for a in 0..2 {
+            for b in 0..2 {
+                inv[a][b] = i2[(a, b)];
+            }
+        }
+    }
+    let n = cols + 1;
+    // T = J_βp J_pp⁻¹, row by row.
+    let mut t_stack = [[0.0; 3]; STACK_COLUMNS];
+    let mut t_heap;
+    let t: &mut [[f64; 3]] = if n <= STACK_COLUMNS {
+        &mut t_stack[..n]
+    } else {
+        t_heap = vec![[0.0; 3]; n];
+        &mut t_heap
+    };
+    for (a, ta) in t.iter_mut().enumerate() {
+        let jb = &j[(d + a) * width..(d + a) * width + d];
+        for (k, tk) in ta.iter_mut().enumerate().take(d) {
+            *tk = (0..d).map(|l| jb[l] * inv[l][k]).sum();
+        }
+    }
+    let info = |a: usize, b: usize| {
+        let jb = &j[(d + b) * width..(d + b) * width + d];
+        j[(d + a) * width + d + b] - (0..d).map(|k| t[a][k] * jb[k]).sum::<f64>()
+    };
+    let mut out = Vec::with_capacity(cols * cols);
+    for a in 0..cols {
+        for b in 0..cols {
+            out.push(info(a, b));
+        }
+    }
+    let l_ab: Vec<f64> = (0..cols).map(|k| info(k, cols)).collect();
+    let l_aa = info(cols, cols);
     (out.iter().chain(&l_ab).all(|v| v.is_finite()) && l_aa.is_finite())
         .then_some((out, l_ab, l_aa))
 }
@@ -462,6 +566,161 @@ impl JointCrlbAccumulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use nalgebra::DMatrix;
+
+/// The product with nalgebra's dense dynamic matrices, as it was before the hand-written
+    /// one: the oracle the hand-written product is checked against.
+    fn dense_joint_sample_information_with_delay(
+        target: &JointCrlbTarget,
+        radars: &[JointCrlbRadar],
+        layout: JointLayout,
+    ) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+        let m = radars.len();
+        let height_sigma = target.height_sigma_m.filter(|s| *s > 0.0);
+        let d = if height_sigma.is_some() { 3 } else { 2 };
+        let per_radar = PARAMETERS_PER_RADAR * m;
+        let cols = per_radar + ATMOSPHERE_PARAMETERS;
+        let rows = 2 * m + usize::from(height_sigma.is_some());
+        let atmosphere = layout.atmosphere;
+        let (offset_col, isa_col) = (
+            d + per_radar + AtmosphereParameter::HeightOffset.slot(),
+            d + per_radar + AtmosphereParameter::IsaDeviation.slot(),
+        );
+        let per_kelvin = target.height_per_kelvin_m;
+        // H over (p, β, d), and the weights.
+        let delay_col = d + cols;
+        let mut h = DMatrix::zeros(rows, d + cols + 1);
+        let mut w = vec![0.0; rows];
+        let (tx, ty) = (target.position.x_m, target.position.y_m);
+        for (i, r) in radars.iter().enumerate() {
+            let (dx, dy) = (tx - r.site.x_m, ty - r.site.y_m);
+            let ground2 = dx * dx + dy * dy;
+            if !(ground2 > 0.0) {
+                return None;
+            }
+            let dh = target.height_m - r.site_height_m - ground2 / (2.0 * MEAN_EARTH_RADIUS_M);
+            let rho = (ground2 + dh * dh).sqrt();
+            let scale = (1.0 - dh / MEAN_EARTH_RADIUS_M) / rho;
+            let grad_range = [scale * dx, scale * dy];
+            let grad_az = [dy / ground2, -dx / ground2];
+            let (rr, ra) = (2 * i, 2 * i + 1);
+            h[(rr, delay_col)] = 1.0;
+            h[(rr, 0)] = grad_range[0];
+            h[(rr, 1)] = grad_range[1];
+            h[(ra, 0)] = grad_az[0];
+            h[(ra, 1)] = grad_az[1];
+            if d == 3 {
+                h[(rr, 2)] = dh / rho;
+            } else if atmosphere {
+                h[(rr, offset_col)] = dh / rho;
+                h[(rr, isa_col)] = dh / rho * per_kelvin;
+            }
+            let c = d + PARAMETERS_PER_RADAR * i;
+            h[(ra, c + JointParameterKind::AzimuthBias.slot())] = 1.0;
+            if layout.range_offset {
+                h[(rr, c + JointParameterKind::RangeOffset.slot())] = 1.0;
+            }
+            if layout.range_gain {
+                h[(rr, c + JointParameterKind::RangeGain.slot())] = rho * 1e-6;
+            }
+            if let Some(v) = target.velocity_mps.filter(|_| layout.time_offset) {
+                let t = c + JointParameterKind::TimeOffset.slot();
+                h[(rr, t)] = -(grad_range[0] * v[0] + grad_range[1] * v[1]);
+                h[(ra, t)] = -(grad_az[0] * v[0] + grad_az[1] * v[1]);
+            }
+            w[rr] = 1.0 / (r.sigma_range_m * r.sigma_range_m);
+            w[ra] = 1.0 / (r.sigma_azimuth_rad * r.sigma_azimuth_rad);
+        }
+        if let Some(sigma) = height_sigma {
+            h[(2 * m, 2)] = 1.0;
+            w[2 * m] = 1.0 / (sigma * sigma);
+            if atmosphere {
+                h[(2 * m, offset_col)] = -1.0;
+                h[(2 * m, isa_col)] = -per_kelvin;
+            }
+        }
+        if !(h.iter().all(|v| v.is_finite()) && w.iter().all(|v| v.is_finite() && *v > 0.0)) {
+            return None;
+        }
+        let wh = DMatrix::from_fn(rows, d + cols + 1, |r, c| w[r] * h[(r, c)]);
+        let j = h.transpose() * wh;
+        let jpp = j.view((0, 0), (d, d)).into_owned();
+        let jbp = j.view((d, 0), (cols + 1, d)).into_owned();
+        let jbb = j.view((d, d), (cols + 1, cols + 1)).into_owned();
+        let inv = jpp.try_inverse()?;
+        let info = jbb - &jbp * inv * jbp.transpose();
+        let out: Vec<f64> = (0..cols * cols)
+            .map(|k| info[(k / cols, k % cols)])
+            .collect();
+        let l_ab: Vec<f64> = (0..cols).map(|k| info[(k, cols)]).collect();
+        let l_aa = info[(cols, cols)];
+        (out.iter().chain(&l_ab).all(|v| v.is_finite()) && l_aa.is_finite())
+            .then_some((out, l_ab, l_aa))
+    }
+
+    /// The hand-written per-sample information equals the dense product it replaced, on
+    /// pairs, triples and four radars (the heap path), with and without a height prior,
+    /// velocity, gain and atmosphere.
+    #[test]
+    fn the_hand_written_sample_information_matches_the_dense_product() {
+        let sites = [
+            (PlaneXy { x_m: 0.0, y_m: 0.0 }, 120.0),
+            (PlaneXy { x_m: 120_000.0, y_m: 0.0 }, 250.0),
+            (PlaneXy { x_m: 50_000.0, y_m: 100_000.0 }, 480.0),
+            (PlaneXy { x_m: -30_000.0, y_m: 60_000.0 }, 90.0),
+        ];
+        let mut checked = 0;
+        for (k, &(x, y, height_m)) in [
+            (60_000.0, 40_000.0, 9_000.0),
+            (-20_000.0, 150_000.0, 3_500.0),
+            (140_000.0, 90_000.0, 11_000.0),
+        ]
+        .iter()
+        .enumerate()
+        {
+            for m in 2..=4 {
+                for variant in 0..8u32 {
+                    let layout = JointLayout {
+                        range_offset: true,
+                        range_gain: variant & 1 == 0,
+                        time_offset: true,
+                        atmosphere: variant & 2 == 0,
+                    };
+                    let target = JointCrlbTarget {
+                        position: PlaneXy { x_m: x, y_m: y },
+                        height_m,
+                        velocity_mps: (variant & 4 == 0).then_some([150.0 - 40.0 * k as f64, -90.0]),
+                        height_sigma_m: (k != 1).then_some(60.0),
+                        height_per_kelvin_m: 3.1,
+                        aircraft: Some(7),
+                        t_ns: 0,
+                    };
+                    let radars: Vec<JointCrlbRadar> = (0..m)
+                        .map(|i| JointCrlbRadar {
+                            radar_index: i,
+                            site: sites[i].0,
+                            site_height_m: sites[i].1,
+                            sigma_range_m: 50.0 + 10.0 * i as f64,
+                            sigma_azimuth_rad: (0.08 + 0.01 * i as f64).to_radians(),
+                        })
+                        .collect();
+                    let fast = joint_sample_information_with_delay(&target, &radars, layout)
+                        .expect("observable sample");
+                    let dense = dense_joint_sample_information_with_delay(&target, &radars, layout)
+                        .expect("observable sample");
+                    let scale = dense.0.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                    for (a, b) in fast.0.iter().zip(&dense.0).chain(fast.1.iter().zip(&dense.1)) {
+                        assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b} (m {m}, variant {variant})");
+                    }
+                    assert!((fast.2 - dense.2).abs() <= 1e-12 * dense.2.abs().max(1e-300));
+                    assert_eq!(fast.0.len(), dense.0.len());
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 72);
+    }
 
     /// docs/method.md, "What one sample is worth": two radars, one sample, azimuth biases only:
     /// var(b̂_θ1) = σ_θ1² + (σ_r2² + cos²γ σ_r1²) / (r₁² sin²γ).
