@@ -502,8 +502,15 @@ pub fn run_with_options(
     };
     let mut scenarios = Vec::with_capacity(args.scenarios.len());
     for (name, scenario) in &args.scenarios {
-        let runs = run_scenario(scenario, args.seeds, args.first_seed, threads, config, options)
-            .with_context(|| format!("scenario {name}"))?;
+        let runs = run_scenario(
+            scenario,
+            args.seeds,
+            args.first_seed,
+            threads,
+            config,
+            options,
+        )
+        .with_context(|| format!("scenario {name}"))?;
         scenarios.push(summarise(name, scenario, &runs));
     }
     Ok(AccuracyReport {
@@ -539,8 +546,8 @@ fn run_scenario(
                     break;
                 }
                 let seed = first_seed.wrapping_add(k as u64);
-                let result =
-                    run_once(scenario, seed, config, options).with_context(|| format!("seed {seed}"));
+                let result = run_once(scenario, seed, config, options)
+                    .with_context(|| format!("seed {seed}"));
                 // A worker that panicked poisons the lock; the scope re-raises its panic anyway,
                 // so the others just go on storing their results.
                 slots

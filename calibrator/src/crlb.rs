@@ -227,10 +227,7 @@ pub fn joint_sample_information_with_delay(
     let mut j_stack = [0.0; STACK_COLUMNS * STACK_COLUMNS];
     let (mut h_heap, mut j_heap);
     let (h, j): (&mut [f64], &mut [f64]) = if m <= STACK_RADARS {
-        (
-            &mut h_stack[..rows * width],
-            &mut j_stack[..width * width],
-        )
+        (&mut h_stack[..rows * width], &mut j_stack[..width * width])
     } else {
         h_heap = vec![0.0; rows * width];
         j_heap = vec![0.0; width * width];
@@ -569,7 +566,7 @@ mod tests {
 
     use nalgebra::DMatrix;
 
-/// The product with nalgebra's dense dynamic matrices, as it was before the hand-written
+    /// The product with nalgebra's dense dynamic matrices, as it was before the hand-written
     /// one: the oracle the hand-written product is checked against.
     fn dense_joint_sample_information_with_delay(
         target: &JointCrlbTarget,
@@ -666,9 +663,27 @@ mod tests {
     fn the_hand_written_sample_information_matches_the_dense_product() {
         let sites = [
             (PlaneXy { x_m: 0.0, y_m: 0.0 }, 120.0),
-            (PlaneXy { x_m: 120_000.0, y_m: 0.0 }, 250.0),
-            (PlaneXy { x_m: 50_000.0, y_m: 100_000.0 }, 480.0),
-            (PlaneXy { x_m: -30_000.0, y_m: 60_000.0 }, 90.0),
+            (
+                PlaneXy {
+                    x_m: 120_000.0,
+                    y_m: 0.0,
+                },
+                250.0,
+            ),
+            (
+                PlaneXy {
+                    x_m: 50_000.0,
+                    y_m: 100_000.0,
+                },
+                480.0,
+            ),
+            (
+                PlaneXy {
+                    x_m: -30_000.0,
+                    y_m: 60_000.0,
+                },
+                90.0,
+            ),
         ];
         let mut checked = 0;
         for (k, &(x, y, height_m)) in [
@@ -690,7 +705,8 @@ mod tests {
                     let target = JointCrlbTarget {
                         position: PlaneXy { x_m: x, y_m: y },
                         height_m,
-                        velocity_mps: (variant & 4 == 0).then_some([150.0 - 40.0 * k as f64, -90.0]),
+                        velocity_mps: (variant & 4 == 0)
+                            .then_some([150.0 - 40.0 * k as f64, -90.0]),
                         height_sigma_m: (k != 1).then_some(60.0),
                         height_per_kelvin_m: 3.1,
                         aircraft: Some(7),
@@ -710,8 +726,16 @@ mod tests {
                     let dense = dense_joint_sample_information_with_delay(&target, &radars, layout)
                         .expect("observable sample");
                     let scale = dense.0.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                    for (a, b) in fast.0.iter().zip(&dense.0).chain(fast.1.iter().zip(&dense.1)) {
-                        assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b} (m {m}, variant {variant})");
+                    for (a, b) in fast
+                        .0
+                        .iter()
+                        .zip(&dense.0)
+                        .chain(fast.1.iter().zip(&dense.1))
+                    {
+                        assert!(
+                            (a - b).abs() <= 1e-12 * scale,
+                            "{a} vs {b} (m {m}, variant {variant})"
+                        );
                     }
                     assert!((fast.2 - dense.2).abs() <= 1e-12 * dense.2.abs().max(1e-300));
                     assert_eq!(fast.0.len(), dense.0.len());

@@ -453,19 +453,98 @@ struct Pending {
 
 /// An interpolated member of a waiting sample whose arc ([`interpolate_on_arc`]) waits for
 /// the interpolated radar's plots after the interval: its plots so far, oldest first.
+///
+/// The plots are a fixed array, not a `Vec`: one of these is made for every interpolated
+/// member, and its allocation was a measurable part of the calibrator's CPU (callgrind,
+/// docs/accuracy.md). Persisted as before (`ArcWaitRecord`: the plots as a sequence).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(into = "ArcWaitRecord", try_from = "ArcWaitRecord")]
 struct ArcWait {
     radar_index: usize,
     /// How many of `plots` are before the interval (the last of them its start).
     before_count: u8,
-    plots: Vec<TrackPlot>,
+    /// `plots[..len]` are the arc's.
+    plots: [TrackPlot; ARC_PLOTS_MAX],
+    len: u8,
     /// No further plot can join (a gap, or enough of them).
     closed: bool,
 }
 
+/// Most plots an arc holds: [`PLOTS_KEPT`] before the interval, [`ARC_PLOTS_SIDE`] after.
+const ARC_PLOTS_MAX: usize = PLOTS_KEPT + ARC_PLOTS_SIDE;
+
+const NO_PLOT: TrackPlot = TrackPlot {
+    t_ns: 0,
+    slant_range_m: 0.0,
+    azimuth_rad: 0.0,
+    altitude_m: 0.0,
+    enu_m: [0.0; 3],
+};
+
+/// [`ArcWait`] as it is persisted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct ArcWaitRecord {
+    radar_index: usize,
+    before_count: u8,
+    plots: Vec<TrackPlot>,
+    closed: bool,
+}
+
+impl From<ArcWait> for ArcWaitRecord {
+    fn from(a: ArcWait) -> Self {
+        Self {
+            radar_index: a.radar_index,
+            before_count: a.before_count,
+            plots: a.plots().to_vec(),
+            closed: a.closed,
+        }
+    }
+}
+
+impl TryFrom<ArcWaitRecord> for ArcWait {
+    type Error = String;
+
+    fn try_from(r: ArcWaitRecord) -> Result<Self, Self::Error> {
+        if r.plots.len() > ARC_PLOTS_MAX || usize::from(r.before_count) > r.plots.len() {
+            return Err(format!(
+                "a waiting arc holds {} plots, {} before its interval (at most {ARC_PLOTS_MAX})",
+                r.plots.len(),
+                r.before_count
+            ));
+        }
+        let mut a = ArcWait {
+            radar_index: r.radar_index,
+            before_count: r.before_count,
+            plots: [NO_PLOT; ARC_PLOTS_MAX],
+            len: 0,
+            closed: r.closed,
+        };
+        for p in r.plots {
+            a.push(p);
+        }
+        Ok(a)
+    }
+}
+
 impl ArcWait {
+    fn plots(&self) -> &[TrackPlot] {
+        &self.plots[..usize::from(self.len)]
+    }
+
+    /// Appends a plot; a full arc is closed instead (it cannot be: after [`ARC_PLOTS_SIDE`]
+    /// plots after the interval the arc closes).
+    fn push(&mut self, p: TrackPlot) {
+        match self.plots.get_mut(usize::from(self.len)) {
+            Some(slot) => {
+                *slot = p;
+                self.len += 1;
+            }
+            None => self.closed = true,
+        }
+    }
+
     fn after_count(&self) -> usize {
-        self.plots.len() - usize::from(self.before_count)
+        usize::from(self.len) - usize::from(self.before_count)
     }
 
     /// The interval's acceleration, when enough plots on each side came: fitted to as many on
@@ -476,7 +555,7 @@ impl ArcWait {
         let before = usize::from(self.before_count);
         let side = before.min(self.after_count());
         (side >= ARC_PLOTS_MIN_SIDE)
-            .then(|| track_acceleration(&self.plots[before - side..before + side]))
+            .then(|| track_acceleration(&self.plots()[before - side..before + side]))
             .flatten()
     }
 }
@@ -963,10 +1042,10 @@ impl Synchronizer {
                 .iter_mut()
                 .filter(|a| a.radar_index == radar && !a.closed)
             {
-                let last = arc.plots.last().map_or(i64::MIN, |l| l.t_ns);
+                let last = arc.plots().last().map_or(i64::MIN, |l| l.t_ns);
                 if tp.t_ns > last && tp.t_ns - last <= gap {
-                    arc.plots.push(tp);
-                    arc.closed = arc.after_count() >= ARC_PLOTS_SIDE;
+                    arc.push(tp);
+                    arc.closed |= arc.after_count() >= ARC_PLOTS_SIDE;
                 } else {
                     arc.closed = true;
                 }
@@ -990,43 +1069,47 @@ impl Synchronizer {
                     }
                     match prev.filter(|q| q.t_ns <= p.t_ns && tp.t_ns - q.t_ns <= gap) {
                         Some(before) => {
-                            if let Some(m) = interpolate(&before, &tp, p.t_ns) {
+                            if before.t_ns <= p.t_ns && p.t_ns <= tp.t_ns {
                                 stats.interpolations += 1;
-                                // The chord for now; the arc once the plots after it came
-                                // (`finish`).
-                                let mut plots: Vec<TrackPlot> =
-                                    Vec::with_capacity(2 * ARC_PLOTS_SIDE);
+                                // The chord or the arc, once the plots after it came
+                                // (`finish`): not computed here, the arc replaces the chord
+                                // in most samples.
+                                let mut arc = ArcWait {
+                                    radar_index: radar,
+                                    before_count: 0,
+                                    plots: [NO_PLOT; ARC_PLOTS_MAX],
+                                    len: 0,
+                                    closed: false,
+                                };
+                                // The radar's plots before the interval, newest first, then
+                                // turned oldest first.
                                 let history = &track.per_radar[radar];
                                 for q in history.iter().rev() {
-                                    let next = plots.last().map_or(tp.t_ns, |l| l.t_ns);
-                                    if plots.len() >= ARC_PLOTS_SIDE
+                                    let next = arc.plots().last().map_or(tp.t_ns, |l| l.t_ns);
+                                    if usize::from(arc.len) >= ARC_PLOTS_SIDE
                                         || q.t_ns >= next
                                         || next - q.t_ns > gap
                                     {
                                         break;
                                     }
-                                    plots.push(*q);
+                                    arc.push(*q);
                                 }
-                                plots.reverse();
-                                let before_count = plots.len() as u8;
-                                plots.push(tp);
-                                let closed = usize::from(before_count) < ARC_PLOTS_MIN_SIDE;
-                                if !closed {
+                                arc.plots[..usize::from(arc.len)].reverse();
+                                arc.before_count = arc.len;
+                                arc.push(tp);
+                                arc.closed = usize::from(arc.before_count) < ARC_PLOTS_MIN_SIDE;
+                                if !arc.closed {
                                     // The arc waits for the radar's next plots, a gap each.
                                     p.deadline_ns = p
                                         .deadline_ns
                                         .max(tp.t_ns + (ARC_PLOTS_SIDE as i64 - 1) * gap);
                                 }
-                                p.arcs.push(ArcWait {
-                                    radar_index: radar,
-                                    before_count,
-                                    plots,
-                                    closed,
-                                });
+                                p.arcs.push(arc);
                                 p.collected.push(SampleMeasurement {
                                     radar_index: radar,
-                                    slant_range_m: m.slant_range_m,
-                                    azimuth_rad: m.azimuth.radians(),
+                                    // Filled in by `finish` from the arc's plots.
+                                    slant_range_m: 0.0,
+                                    azimuth_rad: 0.0,
                                     interpolated: true,
                                     gap_s: (tp.t_ns - before.t_ns) as f64 * 1e-9,
                                 });
@@ -1229,16 +1312,18 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
     if velocity.is_none() {
         stats.samples_without_velocity += 1;
     }
-    // The interpolated members along their arcs, where the plots on both sides came.
+    // The interpolated members: along their arcs where the plots on both sides came, else the
+    // chord (a state persisted before the arcs has its chords in `collected` already).
     for arc in &p.arcs {
-        let Some(accel) = arc.acceleration() else {
-            continue;
-        };
+        let accel = arc.acceleration();
         let b = usize::from(arc.before_count);
-        let (Some(before), Some(after)) = (arc.plots.get(b - 1), arc.plots.get(b)) else {
+        let plots = arc.plots();
+        let (Some(before), Some(after)) =
+            (b.checked_sub(1).and_then(|i| plots.get(i)), plots.get(b))
+        else {
             continue;
         };
-        let Some(m) = interpolate_on_arc(before, after, p.t_ns, Some(accel)) else {
+        let Some(m) = interpolate_on_arc(before, after, p.t_ns, accel) else {
             continue;
         };
         if let Some(c) = p
@@ -1248,7 +1333,9 @@ fn finish(stats: &mut SyncStats, key: AircraftKey, mut p: Pending, out: &mut Vec
         {
             c.slant_range_m = m.slant_range_m;
             c.azimuth_rad = m.azimuth.radians();
-            stats.interpolations_on_arc += 1;
+            if accel.is_some() {
+                stats.interpolations_on_arc += 1;
+            }
         }
     }
     p.collected.sort_by(|a, b| {
