@@ -454,3 +454,63 @@ fn the_azimuth_price_of_constructed_runs_is_the_known_ratio() {
     ));
     assert!(accuracy::azimuth_price(&[]).is_none());
 }
+
+/// Noise-free plots of the two-radar realistic scenario (every other impairment on, the
+/// transponder delays off so that one seed has no random error left): the joint estimator
+/// finds every parameter. Before M1–M5 reduced the ranges at the joint estimator's converted
+/// height (they used the pressure altitude, 500 m below the aircraft in the scenario's ISA
+/// +15 K air), seed 1 gave radar B's azimuth +0.00042°, its range offset −4.6 m and its gain
+/// +24 ppm, and A's offset −2.4 m; now within 0.0001°, 0.5 m and 4 ppm.
+#[test]
+fn noise_free_plots_give_the_injected_biases_back() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/realistic-two-radars.toml"
+    );
+    let mut scenario = boresight_scenario::Scenario::load(Some(std::path::Path::new(path)))
+        .expect("scenario loads");
+    scenario
+        .traffic
+        .as_mut()
+        .expect("the scenario has traffic")
+        .transponder_delay_sigma_m = 0.0;
+    let args = AccuracyArgs {
+        seeds: 1,
+        first_seed: 1,
+        scenarios: vec![("realistic-two-radars".to_string(), scenario)],
+        threads: 1,
+    };
+    let config = boresight_calibrator::CalibratorConfig {
+        estimator: boresight_calibrator::EstimatorKind::Joint,
+        ..Default::default()
+    };
+    let report = accuracy::run_with_options(
+        &args,
+        &config,
+        &accuracy::SimulationOptions {
+            plot_noise_scale: 0.0,
+        },
+    )
+    .unwrap();
+    let s = &report.scenarios[0];
+    assert_eq!(s.radars.len(), 2);
+    for r in &s.radars {
+        let j = r.joint.as_ref().expect("joint parameters reported");
+        let error = |name: &str| {
+            j.parameters
+                .iter()
+                .find(|p| p.parameter == name)
+                .and_then(|p| p.mean_error)
+                .unwrap_or_else(|| panic!("{name} not estimated"))
+        };
+        let (azimuth_deg, offset_m, gain_ppm) = (
+            error("azimuth_bias"),
+            error("range_offset"),
+            error("range_gain"),
+        );
+        println!("azimuth {azimuth_deg:+.5}° offset {offset_m:+.2} m gain {gain_ppm:+.2} ppm");
+        assert!(azimuth_deg.abs() < 0.0001, "azimuth error {azimuth_deg}°");
+        assert!(offset_m.abs() < 0.5, "range offset error {offset_m} m");
+        assert!(gain_ppm.abs() < 4.0, "range gain error {gain_ppm} ppm");
+    }
+}

@@ -569,9 +569,17 @@ impl Calibrator {
         let cfg = &self.config;
         let max_age_ns = (cfg.intersection.track_max_age_s * 1e9) as i64;
         let predicted = self.sync.predict_reference(s.key, s.t_ns, max_age_ns);
+        // With the joint estimator, M1–M5 reduce the slant ranges at the height it linearises
+        // at, not at the pressure altitude: in warm air that is hundreds of metres below the
+        // aircraft, which put Q tens to hundreds of metres off it horizontally, and the
+        // linearisation's second-order error there biased the range offsets and gains and,
+        // with two radars, the azimuths (noise-free plots, docs/accuracy.md).
+        let altitude_m = self.joint.as_ref().map_or(s.altitude_m, |j| {
+            self.joint_height_m(s.altitude_m, j.atmosphere_held())
+        });
         let rp = reference_point(
             &s.members,
-            s.altitude_m,
+            altitude_m,
             &self.geometry,
             &self.plane,
             predicted,
@@ -739,6 +747,16 @@ impl Calibrator {
             .map_or(0.0, |g| g.scan_period_s)
     }
 
+    /// The height the joint estimator linearises at: the reported pressure altitude converted
+    /// by the configured atmosphere and corrected by the estimator's held atmosphere
+    /// corrections, metres above the ellipsoid.
+    fn joint_height_m(&self, pressure_altitude_m: f64, atmosphere_held: [f64; 2]) -> f64 {
+        let atmosphere = self.config.joint.atmosphere();
+        atmosphere.height_above_ellipsoid_m(pressure_altitude_m)
+            + atmosphere_held[0]
+            + atmosphere_held[1] * atmosphere.height_per_kelvin_m(pressure_altitude_m)
+    }
+
     /// The joint estimator's sample: the model linearised at Q moved along its vertical to the
     /// reported pressure altitude converted by the configured atmosphere and corrected by the
     /// estimator's held atmosphere corrections (Q itself is at the pressure altitude, up to a
@@ -754,7 +772,7 @@ impl Calibrator {
         let jc = &self.config.joint;
         let converted_m = jc.atmosphere().height_above_ellipsoid_m(s.altitude_m);
         let per_kelvin_m = jc.atmosphere().height_per_kelvin_m(s.altitude_m);
-        let linearised_m = converted_m + atmosphere_held[0] + atmosphere_held[1] * per_kelvin_m;
+        let linearised_m = self.joint_height_m(s.altitude_m, atmosphere_held);
         let g = rp.q_surface.geodetic;
         let qj = SurfacePoint::new(g.lat_rad, g.lon_rad, linearised_m);
         let reference_scan_s = self.reference_scan_s(s);

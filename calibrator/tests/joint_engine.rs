@@ -245,8 +245,13 @@ fn noise_free_plots_give_every_parameter_through_the_engine() {
         // (noise-free: 3.8 ppm against σ 41 ppm, the linearisation's second-order error)
         let g = j.range_gain_ppm;
         assert!(g.estimated && g.value.abs() < 0.2 * g.sigma, "{g:?}");
-        // The azimuth-only model absorbs the range and time offsets.
-        assert!((-e.weighted.correction_rad - t[0]).abs() > 0.005_f64.to_radians());
+        // The azimuth-only model absorbs the range and time offsets. (It was off by more than
+        // 0.005° while M1–M5 reduced the ranges at the pressure altitude, 400 m below the
+        // aircraft here; with the joint estimator selected they use its converted height, and
+        // the weighted estimator's Q is that much better too.)
+        let weighted_error = (-e.weighted.correction_rad - t[0]).abs();
+        let joint_error = (j.azimuth_bias_rad.value - t[0]).abs();
+        assert!(weighted_error > 3.0 * joint_error, "{weighted_error} vs {joint_error}");
         // The published correction is the joint azimuth's.
         let c = e.to_correction(1, 0);
         assert_eq!(c.azimuth_correction_rad, -j.azimuth_bias_rad.value);
