@@ -251,7 +251,10 @@ fn noise_free_plots_give_every_parameter_through_the_engine() {
         // the weighted estimator's Q is that much better too.)
         let weighted_error = (-e.weighted.correction_rad - t[0]).abs();
         let joint_error = (j.azimuth_bias_rad.value - t[0]).abs();
-        assert!(weighted_error > 3.0 * joint_error, "{weighted_error} vs {joint_error}");
+        assert!(
+            weighted_error > 3.0 * joint_error,
+            "{weighted_error} vs {joint_error}"
+        );
         // The published correction is the joint azimuth's.
         let c = e.to_correction(1, 0);
         assert_eq!(c.azimuth_correction_rad, -j.azimuth_bias_rad.value);
