@@ -759,10 +759,11 @@ impl Calibrator {
 
     /// The joint estimator's sample: the model linearised at Q moved along its vertical to the
     /// reported pressure altitude converted by the configured atmosphere and corrected by the
-    /// estimator's held atmosphere corrections (Q itself is at the pressure altitude, up to a
-    /// kilometre from the aircraft, where the second-order error of the linearisation,
-    /// δh²/2ρ, is metres), the converted height its prior, and the aircraft's velocity in Q's
-    /// tangent frame; and the height it is linearised at.
+    /// estimator's held atmosphere corrections ([`Self::joint_height_m`], the height M1–M5
+    /// located Q at: at the pressure altitude, up to a kilometre below the aircraft, Q was off
+    /// it horizontally too, and the linearisation's second-order error there is metres), the
+    /// converted height its prior, and the aircraft's velocity in Q's tangent frame; and the
+    /// height it is linearised at.
     fn joint_sample(
         &self,
         s: &Sample,
