@@ -18,6 +18,7 @@ pub fn render_text(r: &Report) -> String {
         r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
     );
     s += &losses(&r.plots);
+    s += &state_writes(&r.processes.calibrator);
     let _ = writeln!(
         s,
         "{:>5} {:>5} {:>9} {:>10} {:>8} {:>8} {:>7} {:>8} {:>12} {:>11}",
@@ -125,6 +126,7 @@ pub fn render_run_text(r: &RunReport) -> String {
         r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
     );
     s += &losses(&r.plots);
+    s += &state_writes(&r.processes.calibrator);
     let _ = writeln!(
         s,
         "{:>5} {:>8} {:>9} {:>10} {:>8} {:>8} {:>8} {:>12}  source",
@@ -248,4 +250,45 @@ pub fn losses(p: &crate::schema::PlotCounts) -> String {
         );
     }
     line + "\n"
+}
+
+/// The calibrator's failed state writes, one line, when any failed (else nothing): the
+/// corrections went on, but a restart would resume from an older state (state write
+/// failures are logged at once by the calibrator and the launcher, and shown here).
+pub fn state_writes(c: &boresight_calibrator::CalibratorReport) -> String {
+    state_write_line(
+        c.state_write_failures,
+        c.state_path.as_deref(),
+        c.state_last_error.as_deref(),
+    )
+}
+
+fn state_write_line(failures: u64, path: Option<&str>, last_error: Option<&str>) -> String {
+    if failures == 0 {
+        return String::new();
+    }
+    format!(
+        "STATE: {failures} writes of the calibrator's state {} failed (last: {}); the corrections were still published\n",
+        path.unwrap_or("(no path)"),
+        last_error.unwrap_or("unknown")
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_state_writes_are_one_line_and_a_healthy_state_none() {
+        assert_eq!(state_write_line(0, Some("/x"), None), "");
+        assert_eq!(
+            state_write_line(
+                7,
+                Some("/run/x/calibrator-state.json"),
+                Some("Not a directory (os error 20)")
+            ),
+            "STATE: 7 writes of the calibrator's state /run/x/calibrator-state.json failed \
+             (last: Not a directory (os error 20)); the corrections were still published\n"
+        );
+    }
 }
