@@ -251,7 +251,10 @@ fn stop(pid: i32) {
     };
     let start = Instant::now();
     while !stopped() {
-        assert!(start.elapsed() < Duration::from_secs(10), "{pid} not stopped");
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "{pid} not stopped"
+        );
         std::thread::sleep(Duration::from_millis(1));
     }
 }
@@ -320,7 +323,10 @@ impl LiveRun {
         if run.pids.len() < radars + 2 {
             let pids = run.pids.clone();
             let (out, stderr) = run.finish();
-            panic!("the launcher started only {pids:?}: {:?}\n{stderr}", out.status);
+            panic!(
+                "the launcher started only {pids:?}: {:?}\n{stderr}",
+                out.status
+            );
         }
         run
     }
@@ -360,7 +366,9 @@ struct Feed<'a> {
 
 impl Feed<'_> {
     fn count(&self, key: &str) -> u64 {
-        self.source[key].as_u64().unwrap_or_else(|| panic!("{key}: {}", self.source))
+        self.source[key]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{key}: {}", self.source))
     }
     fn rejected(&self, reason: &str) -> u64 {
         self.source["rejected"][reason].as_u64().unwrap_or(0)
@@ -375,7 +383,8 @@ impl Feed<'_> {
             .expect("rejected")
             .iter()
             .filter(|(r, _)| {
-                (r.starts_with("cat048.") && *r != "cat048.no_detection") || r.starts_with("decode.")
+                (r.starts_with("cat048.") && *r != "cat048.no_detection")
+                    || r.starts_with("decode.")
             })
             .map(|(_, n)| n.as_u64().unwrap_or(0))
             .sum();
@@ -389,7 +398,9 @@ fn feeds(r: &serde_json::Value) -> Vec<Feed<'_>> {
         .expect("publishers")
         .iter()
         .map(|p| Feed {
-            published: p["plots_published"].as_u64().unwrap_or_else(|| panic!("{p}")),
+            published: p["plots_published"]
+                .as_u64()
+                .unwrap_or_else(|| panic!("{p}")),
             source: &p["source"],
         })
         .collect()
@@ -400,8 +411,18 @@ fn feeds(r: &serde_json::Value) -> Vec<Feed<'_>> {
 /// counted as a duplicate. Returns the plots the feed lost (counted).
 fn live_feed_adds_up(name: &str, f: &Feed, sent: u64) -> u64 {
     let read = f.count("datagrams");
-    assert_eq!(read + f.dropped(), sent, "{name}: datagrams sent; {}", f.source);
-    assert_eq!(f.count("cat048_records"), read, "{name}: one record each; {}", f.source);
+    assert_eq!(
+        read + f.dropped(),
+        sent,
+        "{name}: datagrams sent; {}",
+        f.source
+    );
+    assert_eq!(
+        f.count("cat048_records"),
+        read,
+        "{name}: one record each; {}",
+        f.source
+    );
     assert_eq!(f.count("plots"), f.published, "{name}: {}", f.source);
     eprintln!(
         "{name}: {sent} datagrams sent, {read} read, {} dropped by the kernel, {} in the queue; \
@@ -442,7 +463,11 @@ fn consumers_add_up(r: &serde_json::Value) -> (u64, u64) {
     for (name, role) in [("integrator", integrator), ("calibrator", calibrator)] {
         assert_eq!(role["ended"], "all_streams_ended", "{name}: {role}");
         assert_eq!(role["lost"].as_u64(), Some(0), "{name}: {role}");
-        assert_eq!(role["plots_received"].as_u64(), Some(published), "{name}: {role}");
+        assert_eq!(
+            role["plots_received"].as_u64(),
+            Some(published),
+            "{name}: {role}"
+        );
     }
     assert_eq!(p["lost_in_transit"].as_u64(), Some(0), "{p}");
     assert_eq!(p["lost_unsent"].as_u64(), Some(0), "{p}");
@@ -459,8 +484,15 @@ fn consumers_add_up(r: &serde_json::Value) -> (u64, u64) {
 
 /// A live-UDP deployment of the scenario's radars on free loopback ports.
 fn udp_sources(scenario: &boresight_scenario::Scenario) -> (Vec<u16>, Vec<String>) {
-    let ports: Vec<u16> = scenario.radar_ids().iter().map(|_| free_udp_port()).collect();
-    let sources = ports.iter().map(|p| format!("udp://127.0.0.1:{p}")).collect();
+    let ports: Vec<u16> = scenario
+        .radar_ids()
+        .iter()
+        .map(|_| free_udp_port())
+        .collect();
+    let sources = ports
+        .iter()
+        .map(|p| format!("udp://127.0.0.1:{p}"))
+        .collect();
     (ports, sources)
 }
 
@@ -469,7 +501,10 @@ fn udp_sources(scenario: &boresight_scenario::Scenario) -> (Vec<u16>, Vec<String
 fn wait_bound(ports: &[u16]) {
     let start = Instant::now();
     while ports.iter().any(|&p| socket_state(p).is_none()) {
-        assert!(start.elapsed() < Duration::from_secs(60), "ports {ports:?} not bound");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "ports {ports:?} not bound"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -499,10 +534,10 @@ fn flood_datagrams() -> usize {
 // ---------------------------------------------------------------- the tests
 
 /// The table's rows "one plot with a time of day 6 h off" and "every datagram sent twice",
-/// over live UDP: radar 1's feed carries one record 6 h off in its middle, radar 2 sends
-/// every datagram twice, radar 3 is clean. The bad time rejects that one plot (counted
-/// `cat048.time_jump`), not radar 1's stream; every duplicate is counted and dropped; exit 3
-/// (a plot was lost).
+/// over live UDP: radar 1's feed carries one record 6 h off in its middle, radar 3 its very
+/// first record 6 h off, radar 2 sends every datagram twice. Each bad time rejects that one
+/// plot (counted `cat048.time_jump`), not the radar's stream; every duplicate is counted and
+/// dropped; exit 3 (plots were lost).
 #[test]
 fn live_udp_a_time_6_h_off_rejects_one_plot_and_duplicates_are_dropped() {
     let dir = scratch("soak_live");
@@ -516,20 +551,41 @@ fn live_udp_a_time_6_h_off_rejects_one_plot_and_duplicates_are_dropped() {
     let radar1: Vec<Vec<u8>> = records[0]
         .iter()
         .enumerate()
-        .map(|(i, r)| datagram(&if i == mid { shifted(r, 6.0 * 3600.0) } else { r.clone() }))
+        .map(|(i, r)| {
+            datagram(&if i == mid {
+                shifted(r, 6.0 * 3600.0)
+            } else {
+                r.clone()
+            })
+        })
         .collect();
     let radar2: Vec<Vec<u8>> = records[1]
         .iter()
         .flat_map(|r| [datagram(r), datagram(r)])
         .collect();
-    let radar3: Vec<Vec<u8>> = records[2].iter().map(datagram).collect();
+    // Radar 3: its very first record 6 h off (nothing yet to compare it with).
+    let radar3: Vec<Vec<u8>> = records[2]
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            datagram(&if i == 0 {
+                shifted(r, 6.0 * 3600.0)
+            } else {
+                r.clone()
+            })
+        })
+        .collect();
     for (port, feed) in ports.iter().zip([&radar1, &radar2, &radar3]) {
         assert!(feed.len() < boresight_publisher::source::QUEUE_DATAGRAMS);
         sender.lossless(*port, feed);
     }
     run.check_in_time();
     let (out, stderr) = run.finish();
-    assert_eq!(out.status.code(), Some(3), "a plot was lost: exit 3; {stderr}");
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "a plot was lost: exit 3; {stderr}"
+    );
     let r = json(&out.stdout);
     let f = feeds(&r);
     let lost: u64 = (0..3)
@@ -543,29 +599,36 @@ fn live_udp_a_time_6_h_off_rejects_one_plot_and_duplicates_are_dropped() {
     // Radar 2: every record once, every second copy counted and dropped.
     assert_eq!(f[1].published, written[1], "{}", f[1].source);
     assert_eq!(f[1].count("duplicates"), written[1], "{}", f[1].source);
-    assert_eq!(f[2].published, written[2], "{}", f[2].source);
+    assert_eq!(f[2].published, written[2] - 1, "{}", f[2].source);
+    assert_eq!(f[2].rejected("cat048.time_jump"), 1, "{}", f[2].source);
+    assert_eq!(f[2].count("time_backwards"), 0, "{}", f[2].source);
     for feed in &f {
         assert_eq!(feed.dropped(), 0, "sent losslessly: {}", feed.source);
     }
     let (fused, rejected) = consumers_add_up(&r);
     let p = &r["plots"];
-    assert_eq!(p["lost_in_sources"].as_u64(), Some(1), "{p}");
+    assert_eq!(p["lost_in_sources"].as_u64(), Some(2), "{p}");
     assert_eq!(p["duplicates_dropped"].as_u64(), Some(written[1]), "{p}");
     assert_eq!(p["datagrams_dropped"].as_u64(), Some(0), "{p}");
     let sent: u64 = ports.iter().map(|&port| sender.sent(port)).sum();
-    assert_eq!(sent, fused + rejected + lost + written[1], "sent = fused + counted");
+    assert_eq!(
+        sent,
+        fused + rejected + lost + written[1],
+        "sent = fused + counted"
+    );
 }
 
 /// The table's row "a UDP feed faster than the pipeline takes it", end to end: radar 3's
 /// publisher is stopped while its feed floods (more bytes than its socket can hold), then
-/// resumed. Every datagram the kernel dropped is in the report (the same count the kernel
+/// resumed, once in the middle of its feed and once at its end. Every datagram the kernel dropped is in the report (the same count the kernel
 /// gives for the socket), in the headline, and the exit code is 3; the clean radars lose
 /// nothing; everything sent is fused or counted.
 #[test]
 fn a_udp_flood_through_the_binary_is_counted_in_the_report_and_the_exit_code() {
     let dir = scratch("soak_flood");
     let flood = flood_datagrams();
-    // Enough aircraft (60) that radar 3's feed, one plot per datagram, is three floods long.
+    // Enough aircraft (60) that radar 3's feed, one plot per datagram, holds two floods and
+    // more.
     let (scenario, records) = scenario_records(60);
     assert!(records[2].len() > 3 * flood, "{} plots", records[2].len());
     let (ports, sources) = udp_sources(&scenario);
@@ -577,19 +640,30 @@ fn a_udp_flood_through_the_binary_is_counted_in_the_report_and_the_exit_code() {
         let feed: Vec<Vec<u8>> = records[i].iter().map(datagram).collect();
         sender.lossless(ports[i], &feed);
     }
+    // Two floods: one in the middle (its drops reach the publisher with the next datagram,
+    // SO_RXQ_OVFL) and one at the very end (no datagram after it: only the count read when
+    // the socket is closed, SO_MEMINFO, has them).
     let radar3: Vec<Vec<u8>> = records[2].iter().map(padded_datagram).collect();
-    let (before, rest) = radar3.split_at(radar3.len() / 3);
-    let (flooded, after) = rest.split_at(flood);
+    let (before, rest) = radar3.split_at(radar3.len() / 4);
+    let (flood1, rest) = rest.split_at(flood);
+    let (between, flood2) = rest.split_at(rest.len() - flood);
     sender.lossless(ports[2], before);
     let publisher3 = run.pid("publisher 3");
-    stop(publisher3);
-    sender.flood(ports[2], flooded);
-    resume(publisher3);
-    sender.lossless(ports[2], after);
+    for (flooded, after) in [(flood1, between), (flood2, &[][..])] {
+        stop(publisher3);
+        sender.flood(ports[2], flooded);
+        resume(publisher3);
+        sender.lossless(ports[2], after);
+    }
+    wait_drained(ports[2]);
     let (_, kernel_drops) = socket_state(ports[2]).expect("radar 3's socket");
     run.check_in_time();
     let (out, stderr) = run.finish();
-    assert_eq!(out.status.code(), Some(3), "datagrams dropped: exit 3; {stderr}");
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "datagrams dropped: exit 3; {stderr}"
+    );
     let r = json(&out.stdout);
     let f = feeds(&r);
     let lost: Vec<u64> = (0..3)
@@ -701,10 +775,18 @@ fn soak_a_paused_integrator_a_paused_flooded_publisher_and_a_damaged_file_add_up
     let lost2 = live_feed_adds_up("radar 2", &f[1], sender.sent(ports[0]));
     let lost3 = live_feed_adds_up("radar 3", &f[2], sender.sent(ports[1]));
     assert_eq!(lost2, 0, "radar 2, sent losslessly: {}", f[1].source);
-    assert!(f[2].count("datagrams_dropped_by_kernel") > 0, "{}", f[2].source);
+    assert!(
+        f[2].count("datagrams_dropped_by_kernel") > 0,
+        "{}",
+        f[2].source
+    );
     let (fused, rejected) = consumers_add_up(&r);
     let p = &r["plots"];
-    assert_eq!(p["bytes_skipped"].as_u64(), Some(f[0].count("bytes_skipped")), "{p}");
+    assert_eq!(
+        p["bytes_skipped"].as_u64(),
+        Some(f[0].count("bytes_skipped")),
+        "{p}"
+    );
     assert_eq!(p["datagrams_dropped"].as_u64(), Some(f[2].dropped()), "{p}");
     assert_eq!(
         p["lost_in_sources"].as_u64(),

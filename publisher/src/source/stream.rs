@@ -240,7 +240,21 @@ impl AsterixSource {
         let far_ahead = self
             .latest_ns
             .is_some_and(|l| plot.measured_utc_ns > l.saturating_add(MAX_TIME_JUMP_NS));
-        if far_ahead {
+        // The first time of a stream has no newest time to be checked against: if it is far
+        // from the feed's clock (the recording's date, else the capture time, else now), it
+        // must be confirmed like a jump. Else one bad first time of day would become the
+        // radar's horizon and every good plot after it fall behind the watermark
+        // (`time_backwards`): the radar locked out. A first time near the clock is taken at
+        // once (the batches of a live feed stay one for one).
+        let unanchored = self.latest_ns.is_none() && {
+            let anchor = self
+                .cfg
+                .reference_utc_ns
+                .or(capture_utc_ns)
+                .unwrap_or_else(super::input::now_utc_ns);
+            plot.measured_utc_ns.abs_diff(anchor) > MAX_TIME_JUMP_NS as u64
+        };
+        if far_ahead || unanchored {
             self.hold_jump(plot, trial);
             return;
         }
@@ -275,13 +289,14 @@ impl AsterixSource {
         }
     }
 
-    /// A plot more than [`MAX_TIME_JUMP_NS`] ahead of the radar's newest time: one such
-    /// time is a garbage time of day and rejects that plot alone; [`TIME_JUMP_CONFIRMATIONS`]
-    /// consecutive ones that agree are the radar's new time (all of them kept).
+    /// A plot more than [`MAX_TIME_JUMP_NS`] ahead of the radar's newest time (or a stream's
+    /// first plot far from the feed's clock): one such time is a garbage time of day and
+    /// rejects that plot alone; [`TIME_JUMP_CONFIRMATIONS`] consecutive ones that agree are
+    /// the radar's new time (all of them kept).
     fn hold_jump(&mut self, plot: Plot, clock: TimeOfDayResolver) {
+        // Either side: plots of one sector come a little out of time order.
         let agrees = self.jump_held.last().is_none_or(|h| {
-            plot.measured_utc_ns >= h.measured_utc_ns
-                && plot.measured_utc_ns - h.measured_utc_ns <= MAX_TIME_JUMP_NS
+            plot.measured_utc_ns.abs_diff(h.measured_utc_ns) <= MAX_TIME_JUMP_NS as u64
         });
         if !agrees {
             self.reject_held_jump();
@@ -301,12 +316,18 @@ impl AsterixSource {
         for p in std::mem::take(&mut self.jump_held) {
             self.stats.reject(
                 "cat048.time_jump",
-                &format!(
-                    "time {} ns is more than {} s ahead of the radar's newest time {} ns, and no later plot confirms it",
-                    p.measured_utc_ns,
-                    MAX_TIME_JUMP_NS / 1_000_000_000,
-                    self.latest_ns.unwrap_or(0)
-                ),
+                &match self.latest_ns {
+                    Some(latest) => format!(
+                        "time {} ns is more than {} s ahead of the radar's newest time {latest} ns, and no later plot confirms it",
+                        p.measured_utc_ns,
+                        MAX_TIME_JUMP_NS / 1_000_000_000,
+                    ),
+                    None => format!(
+                        "the stream's first time {} ns is more than {} s from the feed's clock, and no later plot confirms it",
+                        p.measured_utc_ns,
+                        MAX_TIME_JUMP_NS / 1_000_000_000,
+                    ),
+                },
                 EXAMPLES_PER_REASON,
             );
         }
@@ -354,6 +375,22 @@ impl AsterixSource {
                 return false;
             }
             Ok(t) => {
+                // The stream's first plots, held for being far from the feed's clock: a
+                // service time near them confirms them, one far from them condemns them.
+                if self.latest_ns.is_none() && !self.jump_held.is_empty() {
+                    if self
+                        .jump_held
+                        .iter()
+                        .all(|h| h.measured_utc_ns.abs_diff(t) <= MAX_TIME_JUMP_NS as u64)
+                    {
+                        self.jump_clock = None;
+                        for p in std::mem::take(&mut self.jump_held) {
+                            self.accept(p);
+                        }
+                    } else {
+                        self.reject_held_jump();
+                    }
+                }
                 self.clock = Some(trial);
                 t
             }
@@ -425,7 +462,14 @@ impl AsterixSource {
         }
         self.ended = true;
         self.stats.end_of_stream = true;
-        // Too few to confirm a jump: implausible times.
+        // Too few to confirm a jump: implausible times; but a stream that never had a
+        // confirmed time holds nothing they contradict: given out.
+        if self.latest_ns.is_none() {
+            self.jump_clock = None;
+            for p in std::mem::take(&mut self.jump_held) {
+                self.accept(p);
+            }
+        }
         self.reject_held_jump();
         let latest = self.latest_ns?;
         let watermark = self.watermark_ns.map_or(latest, |w| w.max(latest));
