@@ -121,6 +121,7 @@ fn plot_counts<'a>(
         }
     }
     counts.lost = counts.lost_in_sources + counts.lost_unsent + counts.lost_in_transit;
+    counts.lost_is_lower_bound = counts.bytes_skipped > 0 || counts.datagrams_dropped > 0;
     counts
 }
 

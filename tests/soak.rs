@@ -610,6 +610,10 @@ fn live_udp_a_time_6_h_off_rejects_one_plot_and_duplicates_are_dropped() {
     assert_eq!(p["lost_in_sources"].as_u64(), Some(2), "{p}");
     assert_eq!(p["duplicates_dropped"].as_u64(), Some(written[1]), "{p}");
     assert_eq!(p["datagrams_dropped"].as_u64(), Some(0), "{p}");
+    assert_eq!(
+        p["lost_is_lower_bound"], false,
+        "nothing of unknown size lost: {p}"
+    );
     let sent: u64 = ports.iter().map(|&port| sender.sent(port)).sum();
     assert_eq!(
         sent,
@@ -687,6 +691,7 @@ fn a_udp_flood_through_the_binary_is_counted_in_the_report_and_the_exit_code() {
     let (fused, rejected) = consumers_add_up(&r);
     let p = &r["plots"];
     assert_eq!(p["datagrams_dropped"].as_u64(), Some(f[2].dropped()), "{p}");
+    assert_eq!(p["lost_is_lower_bound"], true, "{p}");
     assert_eq!(p["lost_in_sources"].as_u64(), Some(0), "{p}");
     let sent: u64 = ports.iter().map(|&port| sender.sent(port)).sum();
     assert_eq!(sent, fused + rejected + lost[2], "sent = fused + counted");
@@ -788,6 +793,9 @@ fn soak_a_paused_integrator_a_paused_flooded_publisher_and_a_damaged_file_add_up
         "{p}"
     );
     assert_eq!(p["datagrams_dropped"].as_u64(), Some(f[2].dropped()), "{p}");
+    // Datagrams dropped and bytes skipped: their plots' number is unknown, `lost` only
+    // what is known, and the report says so.
+    assert_eq!(p["lost_is_lower_bound"], true, "{p}");
     assert_eq!(
         p["lost_in_sources"].as_u64(),
         Some(f[0].lost_in_source() + f[1].lost_in_source() + f[2].lost_in_source()),

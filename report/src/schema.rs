@@ -41,6 +41,9 @@ pub struct PlotCounts {
     /// Datagrams of live UDP inputs dropped by the kernel or the receive queue (data lost,
     /// their plots unknown).
     pub datagrams_dropped: u64,
+    /// `lost` counts only plots whose number is known: when datagrams were dropped or bytes
+    /// skipped, more were lost than `lost` says (never read "0 lost" as "nothing lost").
+    pub lost_is_lower_bound: bool,
     /// Radars whose publisher ended before its source was exhausted.
     pub publishers_terminated: Vec<u16>,
     pub rejected: u64,

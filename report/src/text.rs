@@ -14,8 +14,11 @@ pub fn render_text(r: &Report) -> String {
     );
     let _ = writeln!(
         s,
-        "plots: {} published, {} received, {} lost, {} rejected",
-        r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
+        "plots: {} published, {} received, {}, {} rejected",
+        r.plots.published,
+        r.plots.received,
+        lost_phrase(&r.plots),
+        r.plots.rejected
     );
     s += &losses(&r.plots);
     s += &state_writes(&r.processes.calibrator);
@@ -122,8 +125,11 @@ pub fn render_run_text(r: &RunReport) -> String {
     );
     let _ = writeln!(
         s,
-        "plots: {} published, {} received, {} lost, {} rejected",
-        r.plots.published, r.plots.received, r.plots.lost, r.plots.rejected
+        "plots: {} published, {} received, {}, {} rejected",
+        r.plots.published,
+        r.plots.received,
+        lost_phrase(&r.plots),
+        r.plots.rejected
     );
     s += &losses(&r.plots);
     s += &state_writes(&r.processes.calibrator);
@@ -227,6 +233,16 @@ fn joint_line(
     }
 }
 
+/// "N lost", or "at least N lost" when datagrams were dropped or bytes skipped (plots of
+/// unknown number): the headline never says "0 lost" when data was lost.
+pub fn lost_phrase(p: &crate::schema::PlotCounts) -> String {
+    if p.lost_is_lower_bound {
+        format!("at least {} lost (see LOST)", p.lost)
+    } else {
+        format!("{} lost", p.lost)
+    }
+}
+
 /// The loss breakdown, one line, when anything was lost or skipped (else nothing).
 pub fn losses(p: &crate::schema::PlotCounts) -> String {
     if p.lost == 0
@@ -277,6 +293,23 @@ fn state_write_line(failures: u64, path: Option<&str>, last_error: Option<&str>)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_headline_never_says_0_lost_when_datagrams_were_dropped_or_bytes_skipped() {
+        let mut p = crate::schema::PlotCounts::default();
+        assert_eq!(lost_phrase(&p), "0 lost");
+        assert_eq!(losses(&p), "");
+        p.datagrams_dropped = 19;
+        p.lost_is_lower_bound = true;
+        assert_eq!(lost_phrase(&p), "at least 0 lost (see LOST)");
+        assert!(
+            losses(&p).contains("19 UDP datagrams dropped"),
+            "{}",
+            losses(&p)
+        );
+        p.lost = 8;
+        assert_eq!(lost_phrase(&p), "at least 8 lost (see LOST)");
+    }
 
     #[test]
     fn failed_state_writes_are_one_line_and_a_healthy_state_none() {
