@@ -90,9 +90,12 @@ impl JointConfig {
 
     /// The height prior σ at a pressure altitude: √(σ₀² + (σ_ΔT ∂h/∂ΔT)²).
     pub fn height_sigma_at_m(&self, pressure_altitude_m: f64) -> f64 {
-        let per_k = self.atmosphere().height_per_kelvin_m(pressure_altitude_m);
-        self.height_sigma_m
-            .hypot(self.isa_deviation_sigma_k * per_k)
+        self.atmosphere().height_sigma_m(
+            pressure_altitude_m,
+            self.isa_deviation_sigma_k,
+            0.0,
+            self.height_sigma_m,
+        )
     }
 }
 

@@ -465,6 +465,29 @@ impl Calibrator {
             .collect()
     }
 
+    /// The atmosphere estimate the correction table's header carries
+    /// ([`boresight_wire::AtmosphereCorrection`]): the joint estimator's, in absolute terms,
+    /// ΔT = configured + estimated deviation, offset = configured geoid height + estimated
+    /// height offset (its model: true height = converted height + offset + δΔT ∂h/∂ΔT, which
+    /// the shared conversion under ΔT and offset reproduces), with their σ. `None` while the
+    /// joint estimator does not run, does not estimate the atmosphere, or cannot observe both
+    /// parameters, and for an estimate beyond the wire contract's bounds.
+    pub fn atmosphere_correction(&self) -> Option<boresight_wire::AtmosphereCorrection> {
+        let estimate = self.joint.as_ref()?.atmosphere();
+        let (dt, offset) = (estimate.isa_deviation_k, estimate.height_offset_m);
+        if !(dt.estimated && dt.observable && offset.estimated && offset.observable) {
+            return None;
+        }
+        let jc = &self.config.joint;
+        let a = boresight_wire::AtmosphereCorrection {
+            isa_deviation_k: jc.isa_deviation_k + dt.value,
+            isa_deviation_sigma_k: dt.sigma,
+            height_offset_m: jc.geoid_height_m + offset.value,
+            height_offset_sigma_m: offset.sigma,
+        };
+        a.validate().ok().map(|()| a)
+    }
+
     /// All counters (a copy, with the synchronizer's included).
     pub fn stats(&self) -> CalibratorStats {
         let mut s = self.stats.clone();

@@ -31,7 +31,8 @@
 // which `x <= 0.0` is not. Every such test guards against non-finite input.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod atmosphere;
+/// The pressure-altitude model is the geo crate's (one definition for calibrator and integrator).
+pub use boresight_geo::atmosphere;
 pub mod config;
 pub mod correction;
 pub mod crlb;

@@ -1,6 +1,7 @@
 //! Geodesy for boresight: WGS-84 geodetic ⇄ ECEF, local east-north-up frames and the polar
 //! (range, azimuth, elevation) view of a radar, slant ⇄ ground range, the stereographic system
-//! plane (PROJ `sterea`), and the wrapping [`Azimuth`] type.
+//! plane (PROJ `sterea`), the wrapping [`Azimuth`] type, and pressure altitude → geometric
+//! height ([`atmosphere`]).
 //!
 //! Everything is NaN-safe: nothing here panics, a NaN input gives NaN outputs, and the
 //! fallible range conversions return [`GeoError`] instead.
@@ -8,12 +9,14 @@
 //! Conventions: angles in radians unless a name says `_deg`; lengths in metres; altitudes are
 //! heights above the WGS-84 ellipsoid; azimuths clockwise from north in [0, 2π).
 
+pub mod atmosphere;
 mod azimuth;
 mod frame;
 mod polar;
 mod stereographic;
 mod wgs84;
 
+pub use atmosphere::Atmosphere;
 pub use azimuth::Azimuth;
 pub use frame::{enu_from_polar, polar_from_enu, Enu, LocalFrame};
 pub use polar::{ground_range_m, slant_range_m, GeoError, Polar};

@@ -152,6 +152,9 @@ pub struct TrackerConfig {
     /// σ of the geometric height a flight level stands for, as a fraction of the height above
     /// the radar ([`crate::measurement`]): Mode C is pressure altitude.
     pub flight_level_sigma_fraction: f64,
+    /// σ₀ of a flight level's height once the calibrator's atmosphere estimate converts it,
+    /// metres ([`crate::measurement`]): the altimeter's own error and the quantisation.
+    pub flight_level_floor_sigma_m: f64,
     /// `false`: gate against every track (brute force; for tests and benchmarks).
     pub use_spatial_index: bool,
     /// `false`: predict every candidate before gating, without the cheap exclusion bound of
@@ -225,6 +228,9 @@ impl TrackerConfig {
             assumed_altitude_sigma_m: 3_000.0,
             // ≈ ISA ± 15 K (0.35 % per kelvin).
             flight_level_sigma_fraction: 0.05,
+            // Altimetry system error of a modern airliner ≈ 25 m (1σ; RVSM asks |ASE| ≤ 80 m
+            // at 99.7 %), plus the 25 ft quantisation (2 m).
+            flight_level_floor_sigma_m: 30.0,
             use_spatial_index: true,
             use_prefilter: true,
         }
@@ -374,6 +380,7 @@ impl TrackerConfig {
             self.flight_level_sigma_fraction,
             "flight_level_sigma_fraction",
         )?;
+        non_negative(self.flight_level_floor_sigma_m, "flight_level_floor_sigma_m")?;
         Ok(())
     }
 
@@ -402,6 +409,7 @@ impl TrackerConfig {
             assumed_altitude_m: self.assumed_altitude_m,
             assumed_altitude_sigma_m: self.assumed_altitude_sigma_m,
             flight_level_sigma_fraction: self.flight_level_sigma_fraction,
+            flight_level_floor_sigma_m: self.flight_level_floor_sigma_m,
         }
     }
 

@@ -18,7 +18,7 @@ pub use uncorrected::UncorrectedCorrector;
 pub use boresight_wire::correction::{CorrectionTable, CorrectionTableError, CorrectionTableStats};
 
 use boresight_geo::Azimuth;
-use boresight_wire::Plot;
+use boresight_wire::{AtmosphereCorrection, Plot};
 
 /// Which correction a plot's fused azimuth contains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,6 +45,11 @@ pub struct CorrectedPlot {
     /// Same for the range (from an estimated range offset and gain), metres.
     pub range_bias_sigma_m: f64,
     pub applied: AppliedCorrection,
+    /// The atmosphere the plot's flight level (pressure altitude) is converted to geometric
+    /// height under: the table's latest valid estimate (M7a and M7b alike: a source does not
+    /// change heights); `None` (none received, or the uncorrected baseline): the pressure
+    /// altitude is taken as the height, with a wider σ ([`crate::measurement`]).
+    pub atmosphere: Option<AtmosphereCorrection>,
 }
 
 /// The role. Equations (docs/architecture.md, "Sign convention": bias = measured − true,
@@ -59,7 +64,8 @@ pub struct CorrectedPlot {
 ///   [`boresight_wire::correction::source_corrected_measurement`])
 ///
 /// and the residual alignment uncertainty σ_b that the measurement model adds to σ_θ:
-/// R_xy = J diag(σ_r² + σ_rb², σ_θ² + σ_b²) Jᵀ.
+/// R_xy = J diag(σ_r² + σ_rb², σ_θ² + σ_b²) Jᵀ; and the atmosphere a flight level's height
+/// is converted under ([`CorrectedPlot::atmosphere`]).
 pub trait Corrector {
     fn correct(&self, plot: &Plot, table: &CorrectionTable) -> CorrectedPlot;
 }

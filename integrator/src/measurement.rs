@@ -115,8 +115,15 @@ pub trait MeasurementModel {
 /// geometry is impossible (very short range) it is placed at the site's height (ε ≈ 0). It is
 /// never dropped. Once such a plot is fused into a track with an altitude, the tracker places
 /// it again at that altitude h_track, widened by the same rule with σ_h = the track
-/// altitude's σ ([`StereographicMeasurementModel::measure_at_height`]). A plot with a flight
-/// level is widened the same way by σ_h = `flight_level_sigma_fraction` × (h − h_site).
+/// altitude's σ ([`StereographicMeasurementModel::measure_at_height`]).
+///
+/// A plot with a flight level reports pressure altitude H (docs/method.md, "Mode C heights").
+/// With an atmosphere estimate from the calibrator ([`CorrectedPlot::atmosphere`]: ISA
+/// deviation ΔT ± σ_ΔT, height offset ± σ_N) it is placed at the geometric height of the
+/// shared model, h = [`Atmosphere`](boresight_geo::Atmosphere)`{ΔT, N}.height_above_ellipsoid_m(H)`, widened by
+/// σ_h = √((∂h/∂ΔT σ_ΔT)² + σ_N² + σ₀²), σ₀ = `flight_level_floor_sigma_m`
+/// ([`boresight_wire::AtmosphereCorrection::height_m`]); without one, at h = H, widened by
+/// σ_h = `flight_level_sigma_fraction` × (H − h_site).
 #[derive(Debug, Clone, Copy)]
 pub struct StereographicMeasurementModel {
     pub plane: Stereographic,
@@ -126,6 +133,9 @@ pub struct StereographicMeasurementModel {
     /// pressure altitude, which departs from the geometric height by the air's deviation
     /// from the standard atmosphere (≈ 0.35 % per kelvin: +15 K puts FL300 530 m higher).
     pub flight_level_sigma_fraction: f64,
+    /// σ₀ of a flight level converted under an estimated atmosphere, metres: what the model
+    /// leaves out (the aircraft's own altimeter error, the 25–100 ft quantisation).
+    pub flight_level_floor_sigma_m: f64,
 }
 
 /// The cone of silence: above this the ground range barely changes with slant range and the
@@ -192,8 +202,14 @@ impl MeasurementModel for StereographicMeasurementModel {
         plot: &CorrectedPlot,
         altitude_m: Option<f64>,
     ) -> Result<PlaneMeasurement, MeasurementError> {
-        let sigma = |h: f64| self.flight_level_sigma_fraction * (h - site.geodetic.alt_m).abs();
-        self.place(site, plot, altitude_m.map(|h| (h, sigma(h))))
+        let height = altitude_m.map(|pressure_m| match &plot.atmosphere {
+            Some(a) => a.height_m(pressure_m, self.flight_level_floor_sigma_m),
+            None => (
+                pressure_m,
+                self.flight_level_sigma_fraction * (pressure_m - site.geodetic.alt_m).abs(),
+            ),
+        });
+        self.place(site, plot, height)
     }
 }
 
@@ -307,6 +323,7 @@ mod tests {
             assumed_altitude_m: 6000.0,
             assumed_altitude_sigma_m: 3000.0,
             flight_level_sigma_fraction: 0.0,
+            flight_level_floor_sigma_m: 30.0,
         };
         let s = SiteModel::new(&site, 0, &plane);
         (model, s)
@@ -320,7 +337,55 @@ mod tests {
             bias_sigma_rad: 0.0,
             range_bias_sigma_m: 0.0,
             applied: AppliedCorrection::None,
+            atmosphere: None,
         }
+    }
+
+    #[test]
+    fn a_flight_level_is_placed_at_the_geometric_height_of_the_estimated_atmosphere() {
+        let (mut model, site) = setup();
+        model.flight_level_sigma_fraction = 0.05;
+        let fl350_m = 35_000.0 * boresight_wire::plot::FT_M;
+        let warm = boresight_wire::AtmosphereCorrection {
+            isa_deviation_k: 10.0,
+            isa_deviation_sigma_k: 0.5,
+            height_offset_m: 40.0,
+            height_offset_sigma_m: 5.0,
+        };
+        // The aircraft flies where ISA + 10 K puts FL350 (425 m higher, the calibrator's
+        // figure) plus the offset; the range is measured to it.
+        let truth_h = warm.atmosphere().height_above_ellipsoid_m(fl350_m);
+        assert!((truth_h - fl350_m - 17.9 - 425.0 - 40.0).abs() < 1.0, "{truth_h}");
+        let az = Azimuth::from_radians(0.7);
+        let target = site.frame.ecef_from_polar(&Polar {
+            slant_range_m: 150e3,
+            azimuth: az,
+            elevation_rad: 0.0,
+        });
+        let g = target.to_geodetic();
+        let truth = Geodetic {
+            alt_m: truth_h,
+            ..g
+        };
+        let polar = site.frame.polar_of(&truth.to_ecef());
+        let mut p = corrected(polar.slant_range_m, polar.azimuth.radians());
+        p.atmosphere = Some(warm);
+        let placed = model.measure(&site, &p, Some(fl350_m)).expect("placed");
+        assert!((placed.geodetic.alt_m - truth_h).abs() < 1e-3);
+        let want = model.plane.project(&truth);
+        let got = placed.z - Vector2::new(want.x_m, want.y_m);
+        assert!(got.norm() < 0.05, "{got}");
+        // Its radial σ is the estimate's, far below the fraction rule's (≈ 530 m of height).
+        let (_, sigma_h) = warm.height_m(fl350_m, 30.0);
+        assert!(sigma_h < 40.0, "{sigma_h}");
+        let unknown = model
+            .measure(&site, &corrected(polar.slant_range_m, polar.azimuth.radians()), Some(fl350_m))
+            .expect("placed");
+        assert!(placed.r.trace() < 0.5 * unknown.r.trace());
+        // Without the estimate: at the pressure altitude, off in ground range by ≈ δh tan ε.
+        assert!((unknown.geodetic.alt_m - fl350_m).abs() < 1e-3);
+        let off = (unknown.z - Vector2::new(want.x_m, want.y_m)).norm();
+        assert!(off > 20.0, "{off}");
     }
 
     #[test]

@@ -66,6 +66,9 @@ pub(crate) struct Track {
     pub newest: PlotOrigin,
     /// Measurement time and altitude of the latest plot with a flight level.
     altitude: Option<(i64, f64)>,
+    /// The newest flight-level plot's geometric height (time, metres): where a plot without
+    /// a flight level is placed.
+    height: Option<(i64, f64)>,
     mode_s: ModeS,
     /// Measurement time and code of the newest plot with a Mode 3/A code.
     mode_3a: Option<(i64, u16)>,
@@ -98,6 +101,7 @@ impl Track {
             plot_count: 1,
             newest: m.origin,
             altitude: None,
+            height: None,
             mode_s: ModeS::Unknown,
             mode_3a: None,
             bound: GateBounds {
@@ -253,6 +257,11 @@ impl Track {
                 self.altitude = Some((m.t_utc_ns, h));
             }
         }
+        if let Some(h) = m.origin.height_m {
+            if self.height.is_none_or(|(t, _)| m.t_utc_ns >= t) {
+                self.height = Some((m.t_utc_ns, h));
+            }
+        }
         if let Some(c) = m.origin.mode_3a {
             if self.mode_3a.is_none_or(|(t, _)| m.t_utc_ns >= t) {
                 self.mode_3a = Some((m.t_utc_ns, c));
@@ -269,6 +278,11 @@ impl Track {
 
     pub fn altitude_m(&self) -> f64 {
         self.altitude.map_or(f64::NAN, |(_, h)| h)
+    }
+
+    /// The newest flight-level plot's geometric height above the ellipsoid, metres.
+    pub fn known_height_m(&self) -> Option<f64> {
+        self.height.map(|(_, h)| h)
     }
 
     /// The newest reported altitude, metres, if any plot had one.

@@ -504,6 +504,7 @@ impl Tracker {
                     .then_some(plot.mode_s_address),
                 mode_3a: plot.has(PlotFlags::MODE_3A_VALID).then_some(plot.mode_3a),
                 altitude_m,
+                height_m: altitude_m.map(|_| placed.geodetic.alt_m),
                 polar: PlotPolar {
                     slant_range_m: corrected.slant_range_m,
                     azimuth_rad: corrected.azimuth.radians(),
@@ -535,6 +536,8 @@ impl Tracker {
             bias_sigma_rad: p.bias_sigma_rad,
             range_bias_sigma_m: p.range_bias_sigma_m,
             applied: AppliedCorrection::None,
+            // Placed at the given geometric height, not converted.
+            atmosphere: None,
         };
         let placed = self
             .model
@@ -555,7 +558,7 @@ impl Tracker {
     /// evidence included), the track score's evidence.
     fn update_track(&mut self, id: u64, m: Measurement, nll: f64, out: &mut Vec<Target>) -> bool {
         let window_ns = (self.config.oosm_window_s * 1e9) as i64;
-        let Some(altitude) = self.tracks.get(&id).map(|t| t.known_altitude_m()) else {
+        let Some(altitude) = self.tracks.get(&id).map(|t| t.known_height_m()) else {
             return false;
         };
         let m = match self.at_track_height(m, altitude) {

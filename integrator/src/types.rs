@@ -120,8 +120,11 @@ pub struct PlotOrigin {
     /// Mode S address and Mode 3/A code when the plot carried them.
     pub mode_s_address: Option<u32>,
     pub mode_3a: Option<u16>,
-    /// Reported altitude (from the flight level), metres.
+    /// Reported altitude (from the flight level: pressure altitude), metres.
     pub altitude_m: Option<f64>,
+    /// The geometric height above the ellipsoid the plot was placed at, when it had a flight
+    /// level (its pressure altitude converted, [`crate::measurement`]), metres.
+    pub height_m: Option<f64>,
     /// The corrected polar measurement.
     pub polar: PlotPolar,
 }

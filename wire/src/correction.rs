@@ -36,11 +36,12 @@
 //! uncorrected baseline integrator).
 //!
 //! # Versions
-//! The layout of [`Correction`] and [`CorrectionHeader`] is version 2
-//! ([`CORRECTION_LAYOUT_VERSION`]); version 1 (96 bytes) carried only the azimuth and a range
-//! correction that was never set. A process built against another layout cannot open the
-//! corrections service at all (iceoryx2 compares the pinned type names
-//! `boresight::Correction::v2`, `boresight::CorrectionHeader::v2`; the error says so), and a
+//! The layout of [`Correction`] and [`CorrectionHeader`] is version 3
+//! ([`CORRECTION_LAYOUT_VERSION`]); version 2 had a 24-byte header without the atmosphere
+//! estimate ([`AtmosphereCorrection`]), version 1 (a 96-byte `Correction`) carried only the
+//! azimuth and a range correction that was never set. A process built against another layout
+//! cannot open the corrections service at all (iceoryx2 compares the pinned type names
+//! `boresight::Correction::v3`, `boresight::CorrectionHeader::v3`; the error says so), and a
 //! table whose header says another version is refused whole and counted
 //! ([`CorrectionTable::update_table`]).
 
@@ -52,7 +53,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use std::collections::BTreeMap;
 
 /// The layout version of [`Correction`] and [`CorrectionHeader`] (also in their type names).
-pub const CORRECTION_LAYOUT_VERSION: u32 = 2;
+pub const CORRECTION_LAYOUT_VERSION: u32 = 3;
 
 /// State of a radar's estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,7 +109,7 @@ impl CorrectionParameters {
 /// cannot observe (held, not applied).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::Correction::v2")]
+#[type_name("boresight::Correction::v3")]
 pub struct Correction {
     /// Increases by one at every publication of the table; never 0 on the wire.
     pub epoch: u64,
@@ -176,10 +177,11 @@ impl Default for Correction {
     }
 }
 
-/// Header of a correction table.
+/// Header of a correction table: the table's epoch and the calibrator's estimate of the
+/// atmosphere the radars' aircraft fly in (common to all radars, so here and not per entry).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::CorrectionHeader::v2")]
+#[type_name("boresight::CorrectionHeader::v3")]
 pub struct CorrectionHeader {
     pub epoch: u64,
     pub published_mono_ns: u64,
@@ -187,21 +189,147 @@ pub struct CorrectionHeader {
     pub count: u32,
     /// [`CORRECTION_LAYOUT_VERSION`] of the publisher.
     pub layout_version: u32,
+    /// [`AtmosphereCorrection::isa_deviation_k`] (meaningful with [`HEADER_ATMOSPHERE_VALID`]).
+    pub isa_deviation_k: f64,
+    pub isa_deviation_sigma_k: f64,
+    /// [`AtmosphereCorrection::height_offset_m`] (meaningful with [`HEADER_ATMOSPHERE_VALID`]).
+    pub height_offset_m: f64,
+    pub height_offset_sigma_m: f64,
+    /// [`HEADER_ATMOSPHERE_VALID`]; every other bit 0.
+    pub flags: u32,
+    pub _reserved: u32,
 }
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
 const _: () = assert!(
-    std::mem::size_of::<CorrectionHeader>() == 24 && std::mem::align_of::<CorrectionHeader>() == 8
+    std::mem::size_of::<CorrectionHeader>() == 64 && std::mem::align_of::<CorrectionHeader>() == 8
 );
 
+/// [`CorrectionHeader::flags`]: the header's atmosphere fields hold an estimate.
+pub const HEADER_ATMOSPHERE_VALID: u32 = 1;
+/// Largest |ISA deviation| a header may carry, kelvin (hotter or colder than any
+/// tropospheric day's mean deviation).
+pub const MAX_ISA_DEVIATION_K: f64 = 50.0;
+/// Largest |height offset| a header may carry, metres (the geoid is within ±110 m; a
+/// sea-level pressure 60 hPa off the standard is 500 m).
+pub const MAX_HEIGHT_OFFSET_M: f64 = 2000.0;
+
+/// The calibrator's estimate of the atmosphere (its joint estimator's, docs/method.md,
+/// "Mode C heights"): an aircraft reporting pressure altitude H flies at
+///
+///   h = [`Atmosphere`](boresight_geo::Atmosphere) { ΔT, N = height offset }
+///         .height_above_ellipsoid_m(H)
+///
+/// above the WGS-84 ellipsoid (the height offset is the geoid height plus whatever else
+/// shifts every level alike, e.g. a sea-level pressure off the standard), known to
+/// σ_h = √((∂h/∂ΔT σ_ΔT)² + σ_offset² + σ₀²), σ₀ the consumer's floor for what the model leaves
+/// out (the aircraft's own altimeter, quantisation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AtmosphereCorrection {
+    /// Air temperature − ISA temperature at every pressure level, kelvin.
+    pub isa_deviation_k: f64,
+    pub isa_deviation_sigma_k: f64,
+    /// Added to the converted geometric height at every level, metres.
+    pub height_offset_m: f64,
+    pub height_offset_sigma_m: f64,
+}
+
+impl AtmosphereCorrection {
+    /// Finite values and σ, |ΔT| ≤ [`MAX_ISA_DEVIATION_K`], |offset| ≤
+    /// [`MAX_HEIGHT_OFFSET_M`], σ ≥ 0.
+    pub fn validate(&self) -> Result<(), CorrectionRejection> {
+        let all = [
+            self.isa_deviation_k,
+            self.isa_deviation_sigma_k,
+            self.height_offset_m,
+            self.height_offset_sigma_m,
+        ];
+        if !all.iter().all(|v| v.is_finite()) {
+            return Err(CorrectionRejection::NonFinite);
+        }
+        if self.isa_deviation_k.abs() > MAX_ISA_DEVIATION_K
+            || self.height_offset_m.abs() > MAX_HEIGHT_OFFSET_M
+            || self.isa_deviation_sigma_k < 0.0
+            || self.height_offset_sigma_m < 0.0
+        {
+            return Err(CorrectionRejection::OutOfBounds);
+        }
+        Ok(())
+    }
+
+    /// The atmosphere the pressure altitudes are converted under.
+    pub fn atmosphere(&self) -> boresight_geo::Atmosphere {
+        boresight_geo::Atmosphere {
+            isa_deviation_k: self.isa_deviation_k,
+            geoid_height_m: self.height_offset_m,
+        }
+    }
+
+    /// (h, σ_h) of an aircraft at `pressure_altitude_m` (type documentation), with
+    /// `floor_sigma_m` = σ₀.
+    pub fn height_m(&self, pressure_altitude_m: f64, floor_sigma_m: f64) -> (f64, f64) {
+        let a = self.atmosphere();
+        (
+            a.height_above_ellipsoid_m(pressure_altitude_m),
+            a.height_sigma_m(
+                pressure_altitude_m,
+                self.isa_deviation_sigma_k,
+                self.height_offset_sigma_m,
+                floor_sigma_m,
+            ),
+        )
+    }
+}
+
 impl CorrectionHeader {
-    /// A header of this layout version.
+    /// A header of this layout version, without an atmosphere estimate.
     pub fn new(epoch: u64, published_mono_ns: u64, count: u32) -> Self {
         Self {
             epoch,
             published_mono_ns,
             count,
             layout_version: CORRECTION_LAYOUT_VERSION,
+            ..Self::default()
         }
+    }
+
+    /// The header carrying `atmosphere` (none: the atmosphere fields zero, not valid).
+    pub fn with_atmosphere(self, atmosphere: Option<AtmosphereCorrection>) -> Self {
+        let a = atmosphere.unwrap_or(AtmosphereCorrection {
+            isa_deviation_k: 0.0,
+            isa_deviation_sigma_k: 0.0,
+            height_offset_m: 0.0,
+            height_offset_sigma_m: 0.0,
+        });
+        Self {
+            isa_deviation_k: a.isa_deviation_k,
+            isa_deviation_sigma_k: a.isa_deviation_sigma_k,
+            height_offset_m: a.height_offset_m,
+            height_offset_sigma_m: a.height_offset_sigma_m,
+            flags: if atmosphere.is_some() {
+                HEADER_ATMOSPHERE_VALID
+            } else {
+                0
+            },
+            ..self
+        }
+    }
+
+    /// The header's atmosphere estimate: `None` when not marked valid, an error for unknown
+    /// flag bits or a valid estimate that fails [`AtmosphereCorrection::validate`].
+    pub fn atmosphere(&self) -> Result<Option<AtmosphereCorrection>, CorrectionRejection> {
+        if self.flags & !HEADER_ATMOSPHERE_VALID != 0 || self._reserved != 0 {
+            return Err(CorrectionRejection::BadFlags);
+        }
+        if self.flags & HEADER_ATMOSPHERE_VALID == 0 {
+            return Ok(None);
+        }
+        let a = AtmosphereCorrection {
+            isa_deviation_k: self.isa_deviation_k,
+            isa_deviation_sigma_k: self.isa_deviation_sigma_k,
+            height_offset_m: self.height_offset_m,
+            height_offset_sigma_m: self.height_offset_sigma_m,
+        };
+        a.validate().map(|()| Some(a))
     }
 }
 
@@ -492,6 +620,18 @@ pub struct CorrectionTableStats {
 }
 
 impl CorrectionTableStats {
+    /// Counts one rejection under its reason.
+    fn count(&mut self, r: CorrectionRejection) {
+        match r {
+            CorrectionRejection::UnknownRadar => self.rejected_unknown_radar += 1,
+            CorrectionRejection::NonFinite => self.rejected_non_finite += 1,
+            CorrectionRejection::OutOfBounds => self.rejected_out_of_bounds += 1,
+            CorrectionRejection::BadState => self.rejected_bad_state += 1,
+            CorrectionRejection::BadEpoch => self.rejected_bad_epoch += 1,
+            CorrectionRejection::BadFlags => self.rejected_bad_flags += 1,
+        }
+    }
+
     pub fn rejected_total(&self) -> u64 {
         self.rejected_unknown_radar
             + self.rejected_non_finite
@@ -511,6 +651,8 @@ impl CorrectionTableStats {
 pub struct CorrectionTable {
     radars: RadarSet,
     entries: BTreeMap<RadarId, Correction>,
+    /// The newest valid atmosphere estimate of any header, with its table's epoch.
+    atmosphere: Option<(u64, AtmosphereCorrection)>,
     stats: CorrectionTableStats,
 }
 
@@ -520,6 +662,7 @@ impl CorrectionTable {
         Self {
             radars,
             entries: BTreeMap::new(),
+            atmosphere: None,
             stats: CorrectionTableStats::default(),
         }
     }
@@ -579,7 +722,9 @@ impl CorrectionTable {
 
     /// Takes a published table with its header: refused whole (and counted in
     /// `rejected_tables`) when the header's layout version is not [`CORRECTION_LAYOUT_VERSION`]
-    /// or its count is not the slice's length; otherwise [`CorrectionTable::update_all`].
+    /// or its count is not the slice's length; otherwise [`CorrectionTable::update_all`], and
+    /// the header's atmosphere estimate replaces the current one when valid and not older (a
+    /// bad one is counted under its reason, like a bad entry, and leaves the current one).
     pub fn update_table(
         &mut self,
         header: &CorrectionHeader,
@@ -598,7 +743,19 @@ impl CorrectionTable {
                 slice: corrections.len(),
             });
         }
+        match header.atmosphere() {
+            Ok(Some(a)) if self.atmosphere.is_none_or(|(e, _)| header.epoch >= e) => {
+                self.atmosphere = Some((header.epoch, a))
+            }
+            Ok(_) => {}
+            Err(r) => self.stats.count(r),
+        }
         Ok(self.update_all(corrections))
+    }
+
+    /// The newest valid atmosphere estimate received (none yet: `None`).
+    pub fn atmosphere(&self) -> Option<&AtmosphereCorrection> {
+        self.atmosphere.as_ref().map(|(_, a)| a)
     }
 
     /// The latest valid correction of a radar, whatever its state.
@@ -892,6 +1049,108 @@ mod tests {
             t.update_table(&CorrectionHeader::new(1, 1, 1), &table),
             Ok(1)
         );
+    }
+
+    fn warm() -> AtmosphereCorrection {
+        AtmosphereCorrection {
+            isa_deviation_k: 15.0,
+            isa_deviation_sigma_k: 0.4,
+            height_offset_m: 40.0,
+            height_offset_sigma_m: 6.0,
+        }
+    }
+
+    #[test]
+    fn the_header_carries_the_atmosphere_and_bad_values_are_counted() {
+        let table = [converged(1, 1, 0.001, 1e-4)];
+        let mut t = CorrectionTable::new(RadarSet::new([1]));
+        // No estimate yet: none in the table.
+        assert_eq!(t.update_table(&CorrectionHeader::new(1, 1, 1), &table), Ok(1));
+        assert_eq!(t.atmosphere(), None);
+        let h = CorrectionHeader::new(2, 1, 1).with_atmosphere(Some(warm()));
+        assert_eq!(h.flags, HEADER_ATMOSPHERE_VALID);
+        assert_eq!(h.atmosphere(), Ok(Some(warm())));
+        let _ = t.update_table(&h, &table);
+        assert_eq!(t.atmosphere(), Some(&warm()));
+        // Bad values: each refused and counted under its reason, the entries still taken,
+        // the last valid estimate kept.
+        let bad = [
+            (f64::NAN, 0.4, 40.0, 6.0, 0),
+            (15.0, f64::INFINITY, 40.0, 6.0, 0),
+            (15.0, 0.4, f64::NAN, 6.0, 0),
+            (60.0, 0.4, 40.0, 6.0, 1),
+            (15.0, 0.4, -2500.0, 6.0, 1),
+            (15.0, -0.1, 40.0, 6.0, 1),
+        ];
+        for (k, (dt, sdt, off, soff, why)) in bad.into_iter().enumerate() {
+            let epoch = 3 + k as u64;
+            let h = CorrectionHeader {
+                isa_deviation_k: dt,
+                isa_deviation_sigma_k: sdt,
+                height_offset_m: off,
+                height_offset_sigma_m: soff,
+                ..CorrectionHeader::new(epoch, 1, 1).with_atmosphere(Some(warm()))
+            };
+            let want = [CorrectionRejection::NonFinite, CorrectionRejection::OutOfBounds][why];
+            assert_eq!(h.atmosphere(), Err(want), "{k}");
+            assert_eq!(
+                t.update_table(&h, &[converged(1, epoch, 0.001, 1e-4)]),
+                Ok(1),
+                "{k}"
+            );
+        }
+        let unknown_bit = CorrectionHeader {
+            flags: 2,
+            ..CorrectionHeader::new(20, 1, 1)
+        };
+        assert_eq!(
+            t.update_table(&unknown_bit, &[converged(1, 20, 0.001, 1e-4)]),
+            Ok(1)
+        );
+        let s = t.stats();
+        assert_eq!(
+            (s.rejected_non_finite, s.rejected_out_of_bounds, s.rejected_bad_flags),
+            (3, 3, 1)
+        );
+        assert_eq!(s.accepted, 8);
+        assert_eq!(t.atmosphere(), Some(&warm()));
+        // Not marked valid: the fields are not read, the current estimate stays.
+        let unmarked = CorrectionHeader {
+            isa_deviation_k: f64::NAN,
+            ..CorrectionHeader::new(21, 1, 1)
+        };
+        assert_eq!(unmarked.atmosphere(), Ok(None));
+        let _ = t.update_table(&unmarked, &[converged(1, 21, 0.001, 1e-4)]);
+        assert_eq!(t.atmosphere(), Some(&warm()));
+        // An older table's estimate does not replace a newer one.
+        let cold = AtmosphereCorrection {
+            isa_deviation_k: -5.0,
+            ..warm()
+        };
+        let newer = CorrectionHeader::new(30, 1, 1).with_atmosphere(Some(cold));
+        let _ = t.update_table(&newer, &[converged(1, 30, 0.001, 1e-4)]);
+        let older = CorrectionHeader::new(29, 1, 1).with_atmosphere(Some(warm()));
+        let _ = t.update_table(&older, &[converged(1, 30, 0.001, 1e-4)]);
+        assert_eq!(t.atmosphere(), Some(&cold));
+    }
+
+    #[test]
+    fn the_published_atmosphere_converts_with_the_shared_model() {
+        // ISA + 10 K at FL350 raises the aircraft 425 m (the calibrator's figure,
+        // boresight_geo::atmosphere), the offset adds, σ from σ_ΔT, σ_offset and the floor.
+        let fl350 = 35_000.0 * crate::plot::FT_M;
+        let a = AtmosphereCorrection {
+            isa_deviation_k: 10.0,
+            isa_deviation_sigma_k: 0.5,
+            height_offset_m: 40.0,
+            height_offset_sigma_m: 6.0,
+        };
+        let standard = boresight_geo::Atmosphere::default().height_above_ellipsoid_m(fl350);
+        let (h, sigma) = a.height_m(fl350, 30.0);
+        assert!((h - standard - 40.0 - 425.0).abs() < 1.0, "{}", h - standard);
+        let per_k = a.atmosphere().height_per_kelvin_m(fl350);
+        let want = ((0.5 * per_k).powi(2) + 36.0 + 900.0).sqrt();
+        assert!((sigma - want).abs() < 1e-9, "{sigma} {want}");
     }
 
     #[test]

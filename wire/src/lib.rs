@@ -43,7 +43,8 @@ pub mod time;
 pub use check::{PlotCheck, PlotOrderCheck};
 pub use correction::{
     Correction, CorrectionHeader, CorrectionParameters, CorrectionRejection, CorrectionState,
-    CorrectionTable, CorrectionTableError, CorrectionTableStats, CORRECTION_LAYOUT_VERSION,
+    CorrectionTable, CorrectionTableError, CorrectionTableStats, AtmosphereCorrection,
+    CORRECTION_LAYOUT_VERSION, HEADER_ATMOSPHERE_VALID,
 };
 pub use percentiles::Percentiles;
 pub use plot::{Plot, PlotBatchHeader, PlotFlags, PlotRejection};

@@ -140,7 +140,7 @@ pub fn config_with_prefix(prefix: &str) -> Result<Config, ServiceError> {
 }
 
 /// iceoryx2 refuses a service whose payload type name differs from the opener's: with the
-/// pinned, versioned type names (`boresight::Correction::v2`, `boresight::Plot::v2`) that is a
+/// pinned, versioned type names (`boresight::Correction::v3`, `boresight::Plot::v2`) that is a
 /// process built against another wire layout. Says so, instead of the bare variant name.
 fn layout_hint(cause: String) -> String {
     if cause.contains("IncompatibleTypes") {

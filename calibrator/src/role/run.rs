@@ -323,7 +323,8 @@ impl Shell {
             .loan_slice_uninit(table.len())
             .map_err(|e| CalibratorRoleError::Publish(format!("{e:?}")))?;
         *sample.user_header_mut() =
-            CorrectionHeader::new(self.epoch, monotonic_ns(), table.len() as u32);
+            CorrectionHeader::new(self.epoch, monotonic_ns(), table.len() as u32)
+                .with_atmosphere(self.engine.atmosphere_correction());
         let sample = sample.write_from_fn(|i| table[i]);
         sample
             .send()

@@ -17,6 +17,11 @@ use boresight_wire::{Plot, PlotFlags};
 /// of that radar (the source applies the same table), or `unconverged_bias_sigma_rad` and 0
 /// when the table has none.
 ///
+/// Heights: the table's latest valid atmosphere estimate (the correction header's,
+/// [`CorrectionTable::atmosphere`]) goes with every plot, whatever its radar's state and
+/// whether it was corrected at source, so the measurement model converts its flight level to
+/// geometric height the same way in M7a and M7b.
+///
 /// A radar without a converged correction (none yet, warming up, unobservable) is fused
 /// uncorrected, with σ_b = `unconverged_bias_sigma_rad`: the prior bound on an alignment
 /// error, so its plots still associate; it is never dropped.
@@ -65,6 +70,7 @@ impl Corrector for CentralCorrector {
             bias_sigma_rad,
             range_bias_sigma_m,
             applied,
+            atmosphere: table.atmosphere().copied(),
         }
     }
 }

@@ -27,6 +27,8 @@ impl Corrector for UncorrectedCorrector {
             bias_sigma_rad: self.bias_sigma_rad,
             range_bias_sigma_m: 0.0,
             applied: AppliedCorrection::None,
+            // The prior art places a flight level as if it were geometric height.
+            atmosphere: None,
         }
     }
 }

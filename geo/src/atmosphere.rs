@@ -4,7 +4,9 @@
 //! ICAO standard atmosphere (ISA, ICAO Doc 7488) has the static pressure the aircraft
 //! measures, referred to 1013.25 hPa. It is a geometric height only in the standard
 //! atmosphere. The joint estimator needs the geometric height (a slant range is a geometric
-//! distance), so it converts H under an atmosphere that differs from ISA by a constant
+//! distance), and so does the integrator placing a plot (a slant range meets a height), so
+//! both convert H with this one model (the calibrator estimates ΔT and a height offset, the
+//! correction table carries them, docs/architecture.md) under an atmosphere that differs from ISA by a constant
 //! temperature deviation ΔT (the "ISA + ΔT" of flight planning) at every pressure level.
 //!
 //! # Model ([`Atmosphere::height_above_ellipsoid_m`])
@@ -28,8 +30,6 @@
 //! 1013.25 hPa (≈ 8.3 m per hPa near the ground), a temperature deviation that varies with
 //! height or place, humidity, the altimeter's own errors and the report's 25–100 ft
 //! quantisation. Above the ISA table (84 852 m geopotential) the top layer is extended.
-
-use serde::{Deserialize, Serialize};
 
 /// ISA layers: (base geopotential height m, base temperature K, lapse rate K/m).
 const ISA_LAYERS: [(f64, f64, f64); 7] = [
@@ -89,7 +89,7 @@ pub fn inverse_temperature_integral_m_per_k(pressure_altitude_m: f64) -> f64 {
 }
 
 /// The atmosphere the pressure altitudes are converted under (module documentation).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Atmosphere {
     /// Temperature minus ISA temperature at every pressure level, kelvin (ISA + ΔT).
     pub isa_deviation_k: f64,
@@ -130,6 +130,26 @@ impl Atmosphere {
             * ISA_EARTH_RADIUS_M
             * ISA_EARTH_RADIUS_M
             / (d * d)
+    }
+
+    /// σ of [`Atmosphere::height_above_ellipsoid_m`] when ΔT is known to σ_ΔT and the height
+    /// offset (N, or whatever the conversion adds at every level) to σ_N, with σ₀ what this
+    /// model leaves out (the aircraft's own altimeter error, quantisation, local pressure):
+    ///
+    ///   σ_h = √((∂h/∂ΔT · σ_ΔT)² + σ_N² + σ₀²)
+    ///
+    /// NaN for a non-finite pressure altitude.
+    pub fn height_sigma_m(
+        &self,
+        pressure_altitude_m: f64,
+        isa_deviation_sigma_k: f64,
+        offset_sigma_m: f64,
+        floor_sigma_m: f64,
+    ) -> f64 {
+        let per_k = self.height_per_kelvin_m(pressure_altitude_m);
+        (per_k * isa_deviation_sigma_k)
+            .hypot(offset_sigma_m)
+            .hypot(floor_sigma_m)
     }
 }
 
@@ -239,6 +259,23 @@ mod tests {
                 "{h}"
             );
         }
+    }
+
+    #[test]
+    fn the_height_sigma_adds_its_three_parts_in_quadrature() {
+        let a = Atmosphere {
+            isa_deviation_k: 15.0,
+            geoid_height_m: 40.0,
+        };
+        let fl350 = 35_000.0 * FT;
+        // ≈ 42.5 m/K at FL350 (the module's 425 m for 10 K).
+        let per_k = a.height_per_kelvin_m(fl350);
+        assert!((per_k - 42.5).abs() < 0.2, "{per_k}");
+        let s = a.height_sigma_m(fl350, 0.5, 12.0, 30.0);
+        let want = ((per_k * 0.5).powi(2) + 144.0 + 900.0).sqrt();
+        assert!((s - want).abs() < 1e-9);
+        assert_eq!(a.height_sigma_m(fl350, 0.0, 0.0, 30.0), 30.0);
+        assert!(a.height_sigma_m(f64::NAN, 0.5, 12.0, 30.0).is_nan());
     }
 
     #[test]
