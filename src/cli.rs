@@ -114,8 +114,9 @@ struct PublisherArgs {
     /// The radar's id in the scenario.
     #[arg(long)]
     radar: u16,
-    /// Plot subscribers (calibrator, integrator, ...) to wait for before publishing.
-    #[arg(long, default_value_t = 1)]
+    /// Plot subscribers (calibrator, integrator, ...) to wait for before publishing
+    /// (default: the calibrator and the integrator every deployment runs, 2).
+    #[arg(long, default_value_t = IMPLIED_CONSUMERS)]
     wait_subscribers: usize,
     /// How long to wait for them, seconds.
     #[arg(long, default_value_t = 30.0)]
@@ -168,8 +169,10 @@ struct IntegratorArgs {
     #[command(flatten)]
     common: Common,
     /// live: each plot on arrival (lowest latency); deterministic: behind the watermarks.
-    #[arg(long, value_enum, default_value_t = IntegratorMode::Live)]
-    mode: IntegratorMode,
+    /// Default: deterministic for recordings and unpaced scenarios (a replay), live for
+    /// live feeds and paced scenarios (as `run`/`demo` choose).
+    #[arg(long, value_enum)]
+    mode: Option<IntegratorMode>,
     /// The fusion configuration: corrected + tight gate (the product), or a baseline.
     #[arg(long, value_enum, default_value_t = FusionArg::CorrectedTightGate)]
     fusion: FusionArg,
@@ -326,6 +329,30 @@ fn radars_of(
     }
 }
 
+/// Plot consumers a deployment (or a demo) always runs: the calibrator and the integrator;
+/// a hand-started publisher waits for both, or one of them misses the radar's first plots.
+const IMPLIED_CONSUMERS: usize = 2;
+
+/// Whether the radars of `common` replay unpaced: a deployment's `[integrator] mode`, else
+/// all sources recorded; a scenario with `speed = 0`. `None`: the deployment says `live`.
+fn is_replay(common: &Common) -> anyhow::Result<Option<bool>> {
+    match &common.config {
+        Some(path) => {
+            let d = boresight_scenario::deployment::Deployment::from_file(path)?;
+            Ok(match d.integrator.mode.as_deref() {
+                Some("deterministic") => Some(true),
+                Some(_) => None,
+                None => Some(d.radars.iter().all(|r| {
+                    boresight_publisher::source::SourceSpec::parse(&r.source)
+                        .map(|s| s.is_recorded())
+                        .unwrap_or(false)
+                })),
+            })
+        }
+        None => Ok(Some(load(&common.scenario)?.speed <= 0.0)),
+    }
+}
+
 fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
     println!(
         "{}",
@@ -347,7 +374,19 @@ pub fn main() -> ExitCode {
         Command::Bench { .. } => tracing::info_span!("bench"),
     };
     let _entered = span.enter();
+    // A role started by hand ends with 143 (SIGTERM) or 130 (SIGINT) after it persisted its
+    // state and printed its result, as `run` and `demo` do.
+    let role = matches!(
+        cli.command,
+        Command::Publisher(_) | Command::Calibrator(_) | Command::Integrator(_)
+    );
+    if role {
+        crate::exit::watch_termination_signals_from_start();
+    }
     match dispatch(cli.command) {
+        Ok(code) if role && code == ExitCode::SUCCESS => {
+            crate::exit::termination_signal_code().map_or(code, ExitCode::from)
+        }
         Ok(code) => code,
         Err(e) => {
             eprintln!("boresight: error: {e:#}");
@@ -447,7 +486,16 @@ fn publish_deployed(args: &PublisherArgs, path: &std::path::Path) -> anyhow::Res
             .map(|d| seconds("duration-s", d, 0.0))
             .transpose()?,
     };
+    tracing::info!("reading {} ({})", deployed.source, deployed.site.name);
     let report = boresight_publisher::feeds::run_feed(&cfg)?;
+    let s = &report.source;
+    tracing::info!(
+        "{} plots from {} datagrams, {} bytes; {} rejected",
+        s.plots,
+        s.datagrams,
+        s.bytes,
+        s.rejected.values().sum::<u64>()
+    );
     if args.common.json {
         print_json(&report)?;
     } else {
@@ -466,6 +514,7 @@ fn publish_emitted(
     target: &str,
 ) -> anyhow::Result<ExitCode> {
     let radar = args.radar;
+    tracing::info!("sending radar {radar} as ASTERIX to {target}");
     let report = boresight_publisher::feeds::run_emit(
         scenario,
         radar,
@@ -544,6 +593,17 @@ fn integrator(args: IntegratorArgs) -> anyhow::Result<ExitCode> {
         wait_timeout_s,
     } = args;
     let (sites, origin) = radars_of(&common)?;
+    let replay = is_replay(&common)?;
+    let mode = match (mode, replay) {
+        (Some(m), _) => m,
+        (None, Some(true)) => IntegratorMode::Deterministic,
+        (None, _) => IntegratorMode::Live,
+    };
+    if mode == IntegratorMode::Live && replay == Some(true) {
+        // Recordings replay as fast as they are read, each radar minutes of measurement time
+        // from the others: live delivery would reject most of them as time jumps.
+        eprintln!("integrator: warning: --mode live on recordings (or an unpaced scenario): plots arrive out of time order and are rejected as time_jump; --mode deterministic orders them behind the watermarks");
+    }
     let mut cfg = boresight_integrator::IntegratorRoleConfig::new(&common.prefix, sites, origin);
     cfg.wait_target_subscribers = wait_target_subscribers;
     cfg.wait_timeout = seconds("wait-timeout-s", wait_timeout_s, 0.0)?;
