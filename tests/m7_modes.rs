@@ -4,13 +4,16 @@
 //! offset, range gain and time-stamp offset corrected. The table also holds defective entries
 //! (NaN, a gain of 10⁶ ppm, an unknown radar), which both consumers count and skip.
 //!
+//! The table's header carries an atmosphere estimate, with which both modes convert every
+//! Mode C flight level to geometric height.
+//!
 //! The test process itself publishes a fixed, converged correction table (as a calibrator
 //! would, with history), so the comparison does not depend on when corrections arrive.
 
 mod common;
 use boresight_wire::{
-    Correction, CorrectionHeader, CorrectionParameters, CorrectionState, Services, Target,
-    TargetHeader,
+    AtmosphereCorrection, Correction, CorrectionHeader, CorrectionParameters, CorrectionState,
+    Services, Target, TargetHeader,
 };
 use common::*;
 use std::process::{Child, Command, Stdio};
@@ -79,7 +82,16 @@ fn fused(prefix: &str, scenario: &str, at_source: bool) -> (Vec<Target>, serde_j
         .correction_publisher()
         .expect("correction publisher");
     let mut sample = corrections.loan_slice_uninit(table.len()).expect("loan");
-    *sample.user_header_mut() = CorrectionHeader::new(1, 1, table.len() as u32);
+    // With the atmosphere estimate a calibrator publishes (ISA + 15 K, a 40 m offset): both
+    // modes convert every flight level with it.
+    *sample.user_header_mut() = CorrectionHeader::new(1, 1, table.len() as u32).with_atmosphere(
+        Some(AtmosphereCorrection {
+            isa_deviation_k: 15.0,
+            isa_deviation_sigma_k: 0.5,
+            height_offset_m: 40.0,
+            height_offset_sigma_m: 8.0,
+        }),
+    );
     sample.write_from_fn(|i| table[i]).send().expect("send");
     let mut targets_sub = services.target_receiver().expect("target subscriber");
 
@@ -182,6 +194,15 @@ fn central_and_source_correction_give_the_same_fused_output() {
         "M7b plots are never corrected twice: {rb}"
     );
     assert_eq!(rb["plots_corrected_central"].as_u64(), Some(0));
+    // Every plot with a flight level converted to geometric height with the header's
+    // atmosphere, in both modes (most of the default scenario's plots carry Mode C).
+    let converted = ra["plots_height_converted"].as_u64().unwrap();
+    assert!(converted > accepted / 2, "{ra}");
+    assert_eq!(
+        rb["plots_height_converted"].as_u64(),
+        Some(converted),
+        "{rb}"
+    );
     for r in [&ra, &rb] {
         assert_eq!(r["corrections_rejected"], 3, "NaN, 1e6 ppm, radar 9: {r}");
     }

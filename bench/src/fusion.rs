@@ -7,7 +7,8 @@
 //!
 //! 1. the plots, checked once ([`PlotCheck`], as a process's intake does);
 //! 2. the corrections: the calibration engine runs over the same plots in the same order, and
-//!    the table a plot is corrected with is the engine's table as of the last whole
+//!    the table a plot is corrected with is the engine's table (its entries and the header's
+//!    atmosphere estimate, as the role publishes them) as of the last whole
 //!    `correction_period_s` of measurement time before it (the role publishes on such a
 //!    schedule; M7a);
 //! 3. boresight's tracker gets each plot as a one-plot batch with that table; Stone Soup gets
@@ -199,7 +200,13 @@ pub fn corrected_stream(
                 .last()
                 .cloned()
                 .unwrap_or_else(|| CorrectionTable::new(radars.clone()));
-            table.update_all(&engine.corrections(tables.len() as u64));
+            // As the calibrator role publishes it: the entries and, in the header, the
+            // atmosphere estimate the integrator converts flight levels with.
+            let epoch = tables.len() as u64;
+            let entries = engine.corrections(epoch);
+            let header = boresight_wire::CorrectionHeader::new(epoch, 0, entries.len() as u32)
+                .with_atmosphere(engine.atmosphere_correction());
+            let _ = table.update_table(&header, &entries);
             tables.push(table);
             next_ns = Some(due.saturating_add(period_ns * ((t - due) / period_ns + 1)));
         }

@@ -371,6 +371,43 @@ fn a_wrong_atmosphere_is_estimated_not_turned_into_biases() {
         (atm.height_offset_m.value - 60.0).abs() < 3.5 * atm.height_offset_m.sigma,
         "{atm:?}"
     );
+    // What the correction table's header carries: the same estimate, in absolute terms (the
+    // configured atmosphere, ISA on the ellipsoid, plus the estimated deviation), its σ; none
+    // from the calibrator that does not estimate the atmosphere.
+    let published = default
+        .atmosphere_correction()
+        .expect("an estimated, observable atmosphere is published");
+    assert_eq!(
+        (published.isa_deviation_k, published.isa_deviation_sigma_k),
+        (atm.isa_deviation_k.value, atm.isa_deviation_k.sigma)
+    );
+    assert_eq!(
+        (published.height_offset_m, published.height_offset_sigma_m),
+        (atm.height_offset_m.value, atm.height_offset_m.sigma)
+    );
+    assert_eq!(nuisance_only.atmosphere_correction(), None);
+}
+
+#[test]
+fn the_published_atmosphere_adds_the_configured_one() {
+    // Configured as the truth (ISA + 12 K, geoid 45 m): the estimated deviations are near 0
+    // and the published atmosphere near the truth, within its σ.
+    let world = World::triangle(21, 12, 900.0, WARM, true);
+    let cal = run(&world, 1, joint_config(WARM));
+    let atm = cal.estimates()[0].joint.unwrap().atmosphere;
+    let published = cal.atmosphere_correction().expect("published");
+    println!("{atm:?}\n{published:?}");
+    assert_eq!(published.isa_deviation_k, 12.0 + atm.isa_deviation_k.value);
+    assert_eq!(published.height_offset_m, 45.0 + atm.height_offset_m.value);
+    assert!(
+        (published.isa_deviation_k - 12.0).abs() < 3.5 * published.isa_deviation_sigma_k,
+        "{published:?}"
+    );
+    assert!(
+        (published.height_offset_m - 45.0).abs() < 3.5 * published.height_offset_sigma_m,
+        "{published:?}"
+    );
+    assert!(published.validate().is_ok());
 }
 
 #[test]

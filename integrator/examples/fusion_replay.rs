@@ -4,7 +4,12 @@
 //!
 //! `cargo run --release -p boresight-integrator --example fusion_replay -- SCENARIO.toml
 //!  [--uncorrected] [--mofn] [--no-codes] [--no-false-plots] [--no-range-time] [--no-isa] [--no-delay]
-//!  [--breaks] [--trace AIRCRAFT --from S --to S]`
+//!  [--no-atmosphere-estimate] [--breaks] [--trace AIRCRAFT --from S --to S]`
+//!
+//! Corrected, the table's header also carries the scenario's atmosphere (ISA deviation and
+//! geoid height, σ 0.5 K and 5 m) as the calibrator's estimate would, so flight levels are
+//! converted to geometric height; `--no-atmosphere-estimate` leaves it out (Mode C placed as
+//! height, as the uncorrected baseline does).
 //!
 //! `--breaks`: per aircraft shown by more than one track, each track's plots of it and how it
 //! ended (stderr); `--trace`: every update carrying a plot of one aircraft in a time span.
@@ -17,7 +22,7 @@ use boresight_integrator::{
 use boresight_integrator::{InitiationConfig, Tracker};
 use boresight_scenario::Scenario;
 use boresight_simulator::SimulatedRun;
-use boresight_wire::{Correction, RadarSet};
+use boresight_wire::{AtmosphereCorrection, Correction, CorrectionHeader, RadarSet};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -107,6 +112,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             })?;
         }
     }
+    if !flag("--uncorrected") && !flag("--no-atmosphere-estimate") {
+        // The header of a table without entries, after the entries' epochs.
+        let header = CorrectionHeader::new(scenario.radars.len() as u64 + 1, 0, 0).with_atmosphere(
+            Some(AtmosphereCorrection {
+                isa_deviation_k: scenario.atmosphere.isa_deviation_k,
+                isa_deviation_sigma_k: 0.5,
+                height_offset_m: scenario.atmosphere.geoid_height_m,
+                height_offset_sigma_m: 5.0,
+            }),
+        );
+        table.update_table(&header, &[])?;
+        if table.atmosphere().is_none() {
+            return Err("the scenario's atmosphere is beyond the wire contract's bounds".into());
+        }
+    }
     let mut tracker = Tracker::new(scenario.sites(), scenario.origin, config)?;
     let replayed = boresight_integrator::replay(&mut tracker, &run.plots, &table);
     let targets = replayed.targets;
@@ -159,7 +179,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let s = tracker.stats();
     println!(
-        "{{\"scenario\":{path:?},\"plots\":{},\"aircraft\":{},\"confirmed_tracks\":{},\"tracks_per_aircraft\":{:.3},\"false_track_time_fraction\":{:.5},\"false_tracks\":{},\"false_tracks_per_hour\":{:.2},\"track_breaks\":{},\"completeness\":{:.4},\"false_merge_rate\":{:.5},\"split_rate\":{:.5},\"rmse_m\":{:.1},\"tracks_initiated\":{},\"plots_rejected\":{},\"ns_per_plot\":{:.0}}}",
+        "{{\"scenario\":{path:?},\"plots\":{},\"aircraft\":{},\"confirmed_tracks\":{},\"tracks_per_aircraft\":{:.3},\"false_track_time_fraction\":{:.5},\"false_tracks\":{},\"false_tracks_per_hour\":{:.2},\"track_breaks\":{},\"completeness\":{:.4},\"false_merge_rate\":{:.5},\"split_rate\":{:.5},\"rmse_m\":{:.1},\"tracks_initiated\":{},\"plots_height_converted\":{},\"plots_rejected\":{},\"ns_per_plot\":{:.0}}}",
         plots_fed,
         intervals.len(),
         m.confirmed_tracks,
@@ -173,6 +193,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         m.split_rate,
         m.rmse_m,
         s.tracks_initiated,
+        s.plots_height_converted,
         s.rejected_total(),
         wall * 1e9 / plots_fed.max(1) as f64,
     );

@@ -380,7 +380,10 @@ impl TrackerConfig {
             self.flight_level_sigma_fraction,
             "flight_level_sigma_fraction",
         )?;
-        non_negative(self.flight_level_floor_sigma_m, "flight_level_floor_sigma_m")?;
+        non_negative(
+            self.flight_level_floor_sigma_m,
+            "flight_level_floor_sigma_m",
+        )?;
         Ok(())
     }
 

@@ -202,18 +202,32 @@ impl MeasurementModel for StereographicMeasurementModel {
         plot: &CorrectedPlot,
         altitude_m: Option<f64>,
     ) -> Result<PlaneMeasurement, MeasurementError> {
-        let height = altitude_m.map(|pressure_m| match &plot.atmosphere {
-            Some(a) => a.height_m(pressure_m, self.flight_level_floor_sigma_m),
-            None => (
-                pressure_m,
-                self.flight_level_sigma_fraction * (pressure_m - site.geodetic.alt_m).abs(),
-            ),
-        });
+        let height =
+            altitude_m.map(|pressure_m| self.flight_level_height_m(site, plot, pressure_m));
         self.place(site, plot, height)
     }
 }
 
 impl StereographicMeasurementModel {
+    /// (h, σ_h) a flight level (pressure altitude `pressure_altitude_m`) stands for (the
+    /// type's documentation): converted under the plot's atmosphere estimate, or the pressure
+    /// altitude itself, exactly, without one.
+    pub fn flight_level_height_m(
+        &self,
+        site: &SiteModel,
+        plot: &CorrectedPlot,
+        pressure_altitude_m: f64,
+    ) -> (f64, f64) {
+        match &plot.atmosphere {
+            Some(a) => a.height_m(pressure_altitude_m, self.flight_level_floor_sigma_m),
+            None => (
+                pressure_altitude_m,
+                self.flight_level_sigma_fraction
+                    * (pressure_altitude_m - site.geodetic.alt_m).abs(),
+            ),
+        }
+    }
+
     /// A plot without a flight level placed at a known height `h_m` ± `sigma_h_m` (its track's
     /// altitude): the radial variance widened by (k Δg)² over `sigma_h_m`.
     pub fn measure_at_height(
@@ -355,7 +369,10 @@ mod tests {
         // The aircraft flies where ISA + 10 K puts FL350 (425 m higher, the calibrator's
         // figure) plus the offset; the range is measured to it.
         let truth_h = warm.atmosphere().height_above_ellipsoid_m(fl350_m);
-        assert!((truth_h - fl350_m - 17.9 - 425.0 - 40.0).abs() < 1.0, "{truth_h}");
+        assert!(
+            (truth_h - fl350_m - 17.9 - 425.0 - 40.0).abs() < 1.0,
+            "{truth_h}"
+        );
         let az = Azimuth::from_radians(0.7);
         let target = site.frame.ecef_from_polar(&Polar {
             slant_range_m: 150e3,
@@ -379,13 +396,48 @@ mod tests {
         let (_, sigma_h) = warm.height_m(fl350_m, 30.0);
         assert!(sigma_h < 40.0, "{sigma_h}");
         let unknown = model
-            .measure(&site, &corrected(polar.slant_range_m, polar.azimuth.radians()), Some(fl350_m))
+            .measure(
+                &site,
+                &corrected(polar.slant_range_m, polar.azimuth.radians()),
+                Some(fl350_m),
+            )
             .expect("placed");
-        assert!(placed.r.trace() < 0.5 * unknown.r.trace());
+        // The cross-range variance is the same; the radial one loses the height's share
+        // (δg ≈ tan ε δh, ε ≈ 4°: ≈ 37 m of ground range for the fraction rule's 530 m).
+        let ratio = placed.r.determinant() / unknown.r.determinant();
+        assert!(ratio < 0.8, "{ratio}");
         // Without the estimate: at the pressure altitude, off in ground range by ≈ δh tan ε.
         assert!((unknown.geodetic.alt_m - fl350_m).abs() < 1e-3);
         let off = (unknown.z - Vector2::new(want.x_m, want.y_m)).norm();
         assert!(off > 20.0, "{off}");
+    }
+
+    #[test]
+    fn a_plot_without_a_flight_level_is_unchanged_by_the_atmosphere_estimate() {
+        let (model, site) = setup();
+        let plain = corrected(120e3, 1.0);
+        let with = CorrectedPlot {
+            atmosphere: Some(boresight_wire::AtmosphereCorrection {
+                isa_deviation_k: 15.0,
+                isa_deviation_sigma_k: 0.5,
+                height_offset_m: 40.0,
+                height_offset_sigma_m: 5.0,
+            }),
+            ..plain
+        };
+        let a = model.measure(&site, &plain, None).expect("placed");
+        let b = model.measure(&site, &with, None).expect("placed");
+        assert_eq!((a.z, a.r, a.geodetic), (b.z, b.r, b.geodetic));
+        // Placed at a given (track) height, the estimate is not applied again.
+        let a = model
+            .measure_at_height(&site, &plain, 9000.0, 300.0)
+            .unwrap();
+        let b = model
+            .measure_at_height(&site, &with, 9000.0, 300.0)
+            .unwrap();
+        assert_eq!((a.z, a.r, a.geodetic), (b.z, b.r, b.geodetic));
+        // And without an estimate a flight level is the height, exactly.
+        assert_eq!(model.flight_level_height_m(&site, &plain, 9000.0).0, 9000.0);
     }
 
     #[test]

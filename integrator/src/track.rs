@@ -285,11 +285,6 @@ impl Track {
         self.height.map(|(_, h)| h)
     }
 
-    /// The newest reported altitude, metres, if any plot had one.
-    pub fn known_altitude_m(&self) -> Option<f64> {
-        self.altitude.map(|(_, h)| h)
-    }
-
     /// The codes the association aids compare ([`crate::identity`]): the Mode S address when
     /// every plot that had one agreed (none after a conflict), the newest Mode 3/A code.
     pub fn identity(&self) -> TrackIdentity {

@@ -138,6 +138,10 @@ pub struct TrackerStats {
     pub pairs_forbidden_by_codes: u64,
     /// Plots without a flight level fused at their track's altitude ([`crate::measurement`]).
     pub plots_placed_at_track_height: u64,
+    /// Plots whose flight level was converted to geometric height with the calibrator's
+    /// atmosphere estimate ([`crate::measurement`]); the other flight levels are placed as
+    /// heights.
+    pub plots_height_converted: u64,
     /// Tentative tracks dropped at confirmation as a second track of an aircraft a confirmed
     /// track shows, and those that took over a confirmed track of their Mode S address.
     pub duplicate_tracks_dropped: u64,
@@ -488,6 +492,9 @@ impl Tracker {
             AppliedCorrection::AtSource { .. } => self.stats.plots_corrected_at_source += 1,
             AppliedCorrection::None => self.stats.plots_uncorrected += 1,
         }
+        if altitude_m.is_some() && corrected.atmosphere.is_some() {
+            self.stats.plots_height_converted += 1;
+        }
         Ok(Measurement {
             z: placed.z,
             r: placed.r,
@@ -504,7 +511,9 @@ impl Tracker {
                     .then_some(plot.mode_s_address),
                 mode_3a: plot.has(PlotFlags::MODE_3A_VALID).then_some(plot.mode_3a),
                 altitude_m,
-                height_m: altitude_m.map(|_| placed.geodetic.alt_m),
+                // The height it was placed at, exactly (no atmosphere: the pressure altitude).
+                height_m: altitude_m
+                    .map(|h| self.model.flight_level_height_m(site, &corrected, h).0),
                 polar: PlotPolar {
                     slant_range_m: corrected.slant_range_m,
                     azimuth_rad: corrected.azimuth.radians(),

@@ -199,10 +199,23 @@ pub struct CorrectionHeader {
     pub flags: u32,
     pub _reserved: u32,
 }
-// Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
-const _: () = assert!(
-    std::mem::size_of::<CorrectionHeader>() == 64 && std::mem::align_of::<CorrectionHeader>() == 8
-);
+// Wire layout: the Pod derive proves there is no padding; size, alignment and the field
+// offsets are the contract (docs/architecture.md, "Wire types"): v2's 24 bytes unchanged in
+// front, the atmosphere after them.
+const _: () = {
+    use std::mem::{align_of, offset_of, size_of};
+    assert!(size_of::<CorrectionHeader>() == 64 && align_of::<CorrectionHeader>() == 8);
+    assert!(offset_of!(CorrectionHeader, epoch) == 0);
+    assert!(offset_of!(CorrectionHeader, published_mono_ns) == 8);
+    assert!(offset_of!(CorrectionHeader, count) == 16);
+    assert!(offset_of!(CorrectionHeader, layout_version) == 20);
+    assert!(offset_of!(CorrectionHeader, isa_deviation_k) == 24);
+    assert!(offset_of!(CorrectionHeader, isa_deviation_sigma_k) == 32);
+    assert!(offset_of!(CorrectionHeader, height_offset_m) == 40);
+    assert!(offset_of!(CorrectionHeader, height_offset_sigma_m) == 48);
+    assert!(offset_of!(CorrectionHeader, flags) == 56);
+    assert!(offset_of!(CorrectionHeader, _reserved) == 60);
+};
 
 /// [`CorrectionHeader::flags`]: the header's atmosphere fields hold an estimate.
 pub const HEADER_ATMOSPHERE_VALID: u32 = 1;
@@ -816,14 +829,7 @@ impl CorrectionTable {
             Err(
                 CorrectionTableError::LayoutVersion { .. } | CorrectionTableError::Count { .. },
             ) => self.stats.rejected_tables += 1,
-            Err(CorrectionTableError::Invalid(r)) => match r {
-                CorrectionRejection::UnknownRadar => self.stats.rejected_unknown_radar += 1,
-                CorrectionRejection::NonFinite => self.stats.rejected_non_finite += 1,
-                CorrectionRejection::OutOfBounds => self.stats.rejected_out_of_bounds += 1,
-                CorrectionRejection::BadState => self.stats.rejected_bad_state += 1,
-                CorrectionRejection::BadEpoch => self.stats.rejected_bad_epoch += 1,
-                CorrectionRejection::BadFlags => self.stats.rejected_bad_flags += 1,
-            },
+            Err(CorrectionTableError::Invalid(r)) => self.stats.count(r),
         }
         result
     }
@@ -1284,7 +1290,10 @@ mod tests {
         let table = [converged(1, 1, 0.001, 1e-4)];
         let mut t = CorrectionTable::new(RadarSet::new([1]));
         // No estimate yet: none in the table.
-        assert_eq!(t.update_table(&CorrectionHeader::new(1, 1, 1), &table), Ok(1));
+        assert_eq!(
+            t.update_table(&CorrectionHeader::new(1, 1, 1), &table),
+            Ok(1)
+        );
         assert_eq!(t.atmosphere(), None);
         let h = CorrectionHeader::new(2, 1, 1).with_atmosphere(Some(warm()));
         assert_eq!(h.flags, HEADER_ATMOSPHERE_VALID);
@@ -1310,7 +1319,10 @@ mod tests {
                 height_offset_sigma_m: soff,
                 ..CorrectionHeader::new(epoch, 1, 1).with_atmosphere(Some(warm()))
             };
-            let want = [CorrectionRejection::NonFinite, CorrectionRejection::OutOfBounds][why];
+            let want = [
+                CorrectionRejection::NonFinite,
+                CorrectionRejection::OutOfBounds,
+            ][why];
             assert_eq!(h.atmosphere(), Err(want), "{k}");
             assert_eq!(
                 t.update_table(&h, &[converged(1, epoch, 0.001, 1e-4)]),
@@ -1328,7 +1340,11 @@ mod tests {
         );
         let s = t.stats();
         assert_eq!(
-            (s.rejected_non_finite, s.rejected_out_of_bounds, s.rejected_bad_flags),
+            (
+                s.rejected_non_finite,
+                s.rejected_out_of_bounds,
+                s.rejected_bad_flags
+            ),
             (3, 3, 1)
         );
         assert_eq!(s.accepted, 8);
@@ -1366,7 +1382,11 @@ mod tests {
         };
         let standard = boresight_geo::Atmosphere::default().height_above_ellipsoid_m(fl350);
         let (h, sigma) = a.height_m(fl350, 30.0);
-        assert!((h - standard - 40.0 - 425.0).abs() < 1.0, "{}", h - standard);
+        assert!(
+            (h - standard - 40.0 - 425.0).abs() < 1.0,
+            "{}",
+            h - standard
+        );
         let per_k = a.atmosphere().height_per_kelvin_m(fl350);
         let want = ((0.5 * per_k).powi(2) + 36.0 + 900.0).sqrt();
         assert!((sigma - want).abs() < 1e-9, "{sigma} {want}");

@@ -93,6 +93,10 @@ pub struct IntegratorReport {
     pub plots_corrected_central: u64,
     pub plots_corrected_at_source: u64,
     pub plots_uncorrected: u64,
+    /// Flight levels converted to geometric height with the correction table's atmosphere
+    /// estimate (M7a and M7b alike; docs/architecture.md, "Wire types").
+    #[serde(default)]
+    pub plots_height_converted: u64,
     pub tracks_initiated: u64,
     pub tracks_confirmed: u64,
     pub tracks_deleted: u64,
@@ -445,6 +449,7 @@ fn report(
         plots_corrected_central: t.plots_corrected_central,
         plots_corrected_at_source: t.plots_corrected_at_source,
         plots_uncorrected: t.plots_uncorrected,
+        plots_height_converted: t.plots_height_converted,
         tracks_initiated: t.tracks_initiated,
         tracks_confirmed: t.tracks_confirmed,
         tracks_deleted: t.tracks_deleted,
