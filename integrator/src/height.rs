@@ -151,6 +151,8 @@ fn pair_height(
             bias_sigma_rad: k.polar.bias_sigma_rad,
             range_bias_sigma_m: k.polar.range_bias_sigma_m,
             applied: AppliedCorrection::None,
+            // Placed at the trial height, not converted.
+            atmosphere: None,
         };
         model.measure_at_height(site, &plot, h, 0.0).ok()
     };

@@ -141,6 +141,10 @@ pub struct TrackerStats {
     /// Of those, plots of a track without a flight level placed at the height its radars'
     /// slant ranges agree on ([`crate::height`]).
     pub plots_placed_at_height_from_ranges: u64,
+    /// Plots whose flight level was converted to geometric height with the calibrator's
+    /// atmosphere estimate ([`crate::measurement`]); the other flight levels are placed as
+    /// heights.
+    pub plots_height_converted: u64,
     /// Tentative tracks dropped at confirmation as a second track of an aircraft a confirmed
     /// track shows, and those that took over a confirmed track of their Mode S address.
     pub duplicate_tracks_dropped: u64,
@@ -495,6 +499,9 @@ impl Tracker {
             AppliedCorrection::AtSource { .. } => self.stats.plots_corrected_at_source += 1,
             AppliedCorrection::None => self.stats.plots_uncorrected += 1,
         }
+        if altitude_m.is_some() && corrected.atmosphere.is_some() {
+            self.stats.plots_height_converted += 1;
+        }
         Ok(Measurement {
             z: placed.z,
             r: placed.r,
@@ -511,6 +518,9 @@ impl Tracker {
                     .then_some(plot.mode_s_address),
                 mode_3a: plot.has(PlotFlags::MODE_3A_VALID).then_some(plot.mode_3a),
                 altitude_m,
+                // The height it was placed at, exactly (no atmosphere: the pressure altitude).
+                height_m: altitude_m
+                    .map(|h| self.model.flight_level_height_m(site, &corrected, h).0),
                 polar: PlotPolar {
                     slant_range_m: corrected.slant_range_m,
                     azimuth_rad: corrected.azimuth.radians(),
@@ -541,7 +551,7 @@ impl Tracker {
         let Some(track) = self.tracks.get(&id) else {
             return false;
         };
-        if track.known_altitude_m().is_none()
+        if track.known_height_m().is_none()
             && m.origin.altitude_m.is_none()
             && track.confirmed
             && self.config.height_from_ranges
@@ -563,7 +573,7 @@ impl Tracker {
             return false;
         };
         let height = track_height(&self.model, &self.config, track, m.t_utc_ns);
-        let from_ranges = height.is_some() && track.known_altitude_m().is_none();
+        let from_ranges = height.is_some() && track.known_height_m().is_none();
         let m = match self.at_track_height(m, height) {
             Some(placed) => {
                 self.stats.plots_placed_at_track_height += 1;
@@ -970,7 +980,7 @@ fn track_height(
     track: &Track,
     t_utc_ns: i64,
 ) -> Option<(f64, f64)> {
-    match track.known_altitude_m() {
+    match track.known_height_m() {
         Some(h) => Some((h, config.track_altitude_sigma_m)),
         None if config.height_from_ranges => track
             .height_from_ranges
@@ -993,7 +1003,7 @@ fn placed_for_track(
     m: &Measurement,
     track: &Track,
 ) -> Option<Measurement> {
-    if m.origin.altitude_m.is_some() || track.known_altitude_m().is_some() {
+    if m.origin.altitude_m.is_some() || track.known_height_m().is_some() {
         return None;
     }
     place_at_height(
@@ -1026,6 +1036,8 @@ fn place_at_height(
         bias_sigma_rad: p.bias_sigma_rad,
         range_bias_sigma_m: p.range_bias_sigma_m,
         applied: AppliedCorrection::None,
+        // Placed at the given geometric height, not converted.
+        atmosphere: None,
     };
     let placed = model
         .measure_at_height(site, &corrected, h, sigma_h_m)

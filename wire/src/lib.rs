@@ -42,9 +42,9 @@ pub mod time;
 
 pub use check::{PlotCheck, PlotOrderCheck};
 pub use correction::{
-    Correction, CorrectionHeader, CorrectionLimits, CorrectionParameters, CorrectionRejection,
-    CorrectionState, CorrectionTable, CorrectionTableError, CorrectionTableStats,
-    CORRECTION_LAYOUT_VERSION,
+    AtmosphereCorrection, Correction, CorrectionHeader, CorrectionLimits, CorrectionParameters,
+    CorrectionRejection, CorrectionState, CorrectionTable, CorrectionTableError,
+    CorrectionTableStats, CORRECTION_LAYOUT_VERSION, HEADER_ATMOSPHERE_VALID,
 };
 pub use percentiles::Percentiles;
 pub use plot::{Plot, PlotBatchHeader, PlotFlags, PlotRejection};
