@@ -200,6 +200,7 @@ mod tests {
             assumed_altitude_m: 6000.0,
             assumed_altitude_sigma_m: 3000.0,
             flight_level_sigma_fraction: 0.0,
+            flight_level_floor_sigma_m: 0.0,
         }
     }
 
@@ -233,6 +234,7 @@ mod tests {
             mode_s_address: None,
             mode_3a: None,
             altitude_m: None,
+            height_m: None,
             polar: PlotPolar {
                 slant_range_m: polar.slant_range_m,
                 azimuth_rad: polar.azimuth.radians(),
