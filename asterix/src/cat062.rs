@@ -3,8 +3,8 @@
 //! UAP: 010, spare, 015, 070, 105, 100, 185 | 210, 060, 245, 380, 040, 080, 290 |
 //! 200, 295, 136, 130, 135, 220, 390 | 270, 300, 110, 120, 510, 500, 340 |
 //! spare × 5, RE, SP.
-//! Typed: 010, 015, 070, 105, 100, 185, 060, 245, 380 (common subfields), 040, 080, 136,
-//! 130, 135, 220, RE, SP. The others are skipped by their structure and kept as
+//! Typed: 010, 015, 070, 105, 100, 185, 060, 245, 380 (common subfields), 040, 080, 290,
+//! 136, 130, 135, 220, 340, RE, SP. The others are skipped by their structure and kept as
 //! [`RawItem`]s (I062/380 subfields without typed fields as [`RawSubfield`]s).
 
 use crate::codec::{
@@ -704,6 +704,269 @@ impl TrackStatus {
     }
 }
 
+/// I062/290 system track update ages: for each kind of sensor, the time since it last
+/// updated the track, 1/4 s (ADS: 16 bits; the others 8 bits, so at most 63.75 s). TRK is
+/// the track's age since its first occurrence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct UpdateAges {
+    /// #1 TRK: track age.
+    pub trk: Option<u8>,
+    /// #2 PSR: age of the last primary detection.
+    pub psr: Option<u8>,
+    /// #3 SSR: age of the last secondary detection.
+    pub ssr: Option<u8>,
+    /// #4 MDS: age of the last Mode S detection.
+    pub mds: Option<u8>,
+    /// #5 ADS: age of the last ADS-C report (16 bits).
+    pub ads: Option<u16>,
+    /// #6 ES: age of the last ADS-B extended squitter report.
+    pub es: Option<u8>,
+    /// #7 VDL: age of the last ADS-B VDL Mode 4 report.
+    pub vdl: Option<u8>,
+    /// #8 UAT: age of the last ADS-B UAT report.
+    pub uat: Option<u8>,
+    /// #9 LOP: age of the last magnetic loop detection.
+    pub lop: Option<u8>,
+    /// #10 MLT: age of the last multilateration detection.
+    pub mlt: Option<u8>,
+}
+
+impl UpdateAges {
+    /// LSB of every age, seconds.
+    pub const LSB_S: f64 = 0.25;
+
+    /// The 8-bit age of `age_s` seconds, saturating at 63.75 s; `None` for a negative or
+    /// non-finite age.
+    pub fn age8(age_s: f64) -> Option<u8> {
+        (age_s.is_finite() && age_s >= 0.0).then(|| (age_s / Self::LSB_S).round().min(255.0) as u8)
+    }
+
+    /// Age in seconds of an 8-bit subfield value.
+    pub fn seconds(v: u8) -> f64 {
+        f64::from(v) * Self::LSB_S
+    }
+
+    fn slots(&self) -> [Option<u16>; 10] {
+        let w = |v: Option<u8>| v.map(u16::from);
+        [
+            w(self.trk),
+            w(self.psr),
+            w(self.ssr),
+            w(self.mds),
+            self.ads,
+            w(self.es),
+            w(self.vdl),
+            w(self.uat),
+            w(self.lop),
+            w(self.mlt),
+        ]
+    }
+
+    fn read(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        const W: &str = "I062/290";
+        let at = r.pos();
+        let bits = read_fspec(r, 2, W)?;
+        let mut a = UpdateAges::default();
+        for i in frns(bits) {
+            let one =
+                |r: &mut Reader<'_>| -> Result<Option<u8>, DecodeError> { Ok(Some(r.u8(W)?)) };
+            match i {
+                1 => a.trk = one(r)?,
+                2 => a.psr = one(r)?,
+                3 => a.ssr = one(r)?,
+                4 => a.mds = one(r)?,
+                5 => a.ads = Some(r.uint(2, W)? as u16),
+                6 => a.es = one(r)?,
+                7 => a.vdl = one(r)?,
+                8 => a.uat = one(r)?,
+                9 => a.lop = one(r)?,
+                10 => a.mlt = one(r)?,
+                _ => {
+                    return Err(DecodeError::UndefinedItem {
+                        offset: at,
+                        what: W,
+                        frn: i,
+                    })
+                }
+            }
+        }
+        Ok(a)
+    }
+
+    fn write(&self, out: &mut Vec<u8>) {
+        let mut bits = 0u64;
+        let mut body = Vec::with_capacity(11);
+        for (i, v) in self.slots().iter().enumerate() {
+            if let Some(v) = v {
+                bits |= 1 << i;
+                if i == 4 {
+                    body.extend_from_slice(&v.to_be_bytes());
+                } else {
+                    body.push(*v as u8);
+                }
+            }
+        }
+        write_fspec(out, bits);
+        out.extend_from_slice(&body);
+    }
+}
+
+/// I062/340 MDC subfield: last measured Mode C code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct MeasuredModeC {
+    /// Code not validated.
+    pub v: bool,
+    /// Garbled code.
+    pub g: bool,
+    /// Last measured Mode C code, 1/4 FL, 14-bit two's complement.
+    pub quarter_fl: i16,
+}
+
+/// I062/340 MDA subfield: last measured Mode 3/A code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct MeasuredMode3A {
+    /// Code not validated.
+    pub v: bool,
+    /// Garbled code.
+    pub g: bool,
+    /// Code from a sensor's local tracker (not the transponder's reply).
+    pub l: bool,
+    /// 12-bit code (octal digits).
+    pub code: u16,
+}
+
+/// I062/340 TYP subfield: report type of the last measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct MeasuredReportType {
+    /// 0 no detection, 1 single PSR, 2 single SSR, 3 SSR + PSR, 4 Mode S all-call, 5 Mode S
+    /// roll-call, 6 all-call + PSR, 7 roll-call + PSR (3 bits).
+    pub typ: u8,
+    /// Simulated target report.
+    pub sim: bool,
+    /// Report from a field monitor.
+    pub rab: bool,
+    /// Test target report.
+    pub tst: bool,
+}
+
+/// I062/340 measured information: the last measurement of the sensor that last updated
+/// the track (compound item).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct MeasuredInformation {
+    /// #1 SID: the sensor.
+    pub sid: Option<SacSic>,
+    /// #2 POS: measured slant range (1/256 NM) and azimuth (360/2¹⁶ °), as I048/040.
+    pub pos: Option<crate::MeasuredPolar>,
+    /// #3 HEIGHT: measured 3-D height, 25 ft (signed).
+    pub height: Option<i16>,
+    /// #4 MDC: last measured Mode C code.
+    pub mdc: Option<MeasuredModeC>,
+    /// #5 MDA: last measured Mode 3/A code.
+    pub mda: Option<MeasuredMode3A>,
+    /// #6 TYP: report type.
+    pub typ: Option<MeasuredReportType>,
+}
+
+impl MeasuredInformation {
+    fn read(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        const W: &str = "I062/340";
+        let at = r.pos();
+        let bits = read_fspec(r, 1, W)?;
+        let mut m = MeasuredInformation::default();
+        for i in frns(bits) {
+            match i {
+                1 => m.sid = Some(SacSic::read(r, W)?),
+                2 => {
+                    let v = r.uint(4, W)?;
+                    m.pos = Some(crate::MeasuredPolar {
+                        rho: (v >> 16) as u16,
+                        theta: v as u16,
+                    })
+                }
+                3 => m.height = Some(r.uint(2, W)? as u16 as i16),
+                4 => {
+                    let v = r.uint(2, W)?;
+                    m.mdc = Some(MeasuredModeC {
+                        v: v & 0x8000 != 0,
+                        g: v & 0x4000 != 0,
+                        quarter_fl: sign_extend(v & 0x3FFF, 14) as i16,
+                    })
+                }
+                5 => {
+                    let v = r.uint(2, W)? as u16;
+                    m.mda = Some(MeasuredMode3A {
+                        v: v & 0x8000 != 0,
+                        g: v & 0x4000 != 0,
+                        l: v & 0x2000 != 0,
+                        code: v & 0x0FFF,
+                    })
+                }
+                6 => {
+                    let v = r.u8(W)?;
+                    m.typ = Some(MeasuredReportType {
+                        typ: v >> 5,
+                        sim: v & 0x10 != 0,
+                        rab: v & 0x08 != 0,
+                        tst: v & 0x04 != 0,
+                    })
+                }
+                _ => {
+                    return Err(DecodeError::UndefinedItem {
+                        offset: at,
+                        what: W,
+                        frn: i,
+                    })
+                }
+            }
+        }
+        Ok(m)
+    }
+
+    fn write(&self, out: &mut Vec<u8>) -> Result<(), EncodeError> {
+        let mut bits = 0u64;
+        let mut body = Vec::with_capacity(13);
+        let b = &mut body;
+        let mut present = [false; 6];
+        present[0] = put_opt(&self.sid, b, |v, b| {
+            v.write(b);
+            Ok(())
+        })?;
+        present[1] = put_opt(&self.pos, b, |p, b| {
+            b.extend_from_slice(&p.rho.to_be_bytes());
+            b.extend_from_slice(&p.theta.to_be_bytes());
+            Ok(())
+        })?;
+        present[2] = put_opt(&self.height, b, |h, b| {
+            b.extend_from_slice(&h.to_be_bytes());
+            Ok(())
+        })?;
+        present[3] = put_opt(&self.mdc, b, |m, b| {
+            let q = check_i("I062/340 MDC", i64::from(m.quarter_fl), 14)?;
+            put_uint(b, u64::from(m.v) << 15 | u64::from(m.g) << 14 | q, 2);
+            Ok(())
+        })?;
+        present[4] = put_opt(&self.mda, b, |m, b| {
+            let code = check_u("I062/340 MDA", u64::from(m.code), 12)?;
+            let flags = u64::from(m.v) << 15 | u64::from(m.g) << 14 | u64::from(m.l) << 13;
+            put_uint(b, flags | code, 2);
+            Ok(())
+        })?;
+        present[5] = put_opt(&self.typ, b, |t, b| {
+            let typ = check_u("I062/340 TYP", u64::from(t.typ), 3)? as u8;
+            b.push(typ << 5 | u8::from(t.sim) << 4 | u8::from(t.rab) << 3 | u8::from(t.tst) << 2);
+            Ok(())
+        })?;
+        for (i, p) in present.iter().enumerate() {
+            if *p {
+                bits |= 1 << i;
+            }
+        }
+        write_fspec(out, bits);
+        out.extend_from_slice(&body);
+        Ok(())
+    }
+}
+
 /// I062/135 calculated track barometric altitude.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub struct BarometricAltitude {
@@ -745,6 +1008,8 @@ pub struct Cat062Record {
     pub track_number: Option<u16>,
     /// I062/080 track status.
     pub track_status: Option<TrackStatus>,
+    /// I062/290 system track update ages.
+    pub update_ages: Option<UpdateAges>,
     /// I062/136 measured flight level, 1/4 FL (signed).
     pub measured_flight_level: Option<i16>,
     /// I062/130 calculated track geometric altitude, 6.25 ft (signed).
@@ -753,12 +1018,14 @@ pub struct Cat062Record {
     pub barometric_altitude: Option<BarometricAltitude>,
     /// I062/220 calculated rate of climb/descent, 6.25 ft/min (signed).
     pub rate_of_climb: Option<i16>,
+    /// I062/340 measured information.
+    pub measured_information: Option<MeasuredInformation>,
     /// Reserved expansion field content (without its length octet).
     pub reserved_expansion: Option<Vec<u8>>,
     /// Special purpose field content (without its length octet).
     pub special_purpose: Option<Vec<u8>>,
-    /// Items not decoded here (210, 290, 200, 295, 390, 270, 300, 110, 120, 510, 500,
-    /// 340), as their bytes, in FRN order.
+    /// Items not decoded here (210, 200, 295, 390, 270, 300, 110, 120, 510, 500), as
+    /// their bytes, in FRN order.
     pub other: Vec<RawItem>,
 }
 
@@ -779,13 +1046,7 @@ pub(crate) static UAP: Uap = Uap {
         Slot::Typed,
         Slot::Typed,
         Slot::Typed,
-        Slot::Raw(
-            "I062/290",
-            Format::Compound {
-                max_fspec: 2,
-                subfields: &[F1, F1, F1, F1, F2, F1, F1, F1, F1, F1],
-            },
-        ),
+        Slot::Typed,
         Slot::Raw("I062/200", Format::Fixed(1)),
         Slot::Raw(
             "I062/295",
@@ -842,13 +1103,7 @@ pub(crate) static UAP: Uap = Uap {
                 subfields: &[F4, F2, F4, F1, F1, F2, F2, F1],
             },
         ),
-        Slot::Raw(
-            "I062/340",
-            Format::Compound {
-                max_fspec: 1,
-                subfields: &[F2, F4, F2, F2, F2, F1],
-            },
-        ),
+        Slot::Typed,
         Slot::Spare,
         Slot::Spare,
         Slot::Spare,
@@ -935,6 +1190,7 @@ impl Cat062Record {
                 11 => rec.aircraft_derived = Some(AircraftDerivedData::read(r)?),
                 12 => rec.track_number = Some(r.uint(2, "I062/040")? as u16),
                 13 => rec.track_status = Some(TrackStatus::read(r)?),
+                14 => rec.update_ages = Some(UpdateAges::read(r)?),
                 17 => rec.measured_flight_level = Some(r.uint(2, "I062/136")? as i16),
                 18 => rec.geometric_altitude = Some(r.uint(2, "I062/130")? as i16),
                 19 => {
@@ -945,6 +1201,7 @@ impl Cat062Record {
                     })
                 }
                 20 => rec.rate_of_climb = Some(r.uint(2, "I062/220")? as i16),
+                28 => rec.measured_information = Some(MeasuredInformation::read(r)?),
                 34 => rec.reserved_expansion = Some(read_explicit(r, "I062/RE")?.to_vec()),
                 35 => rec.special_purpose = Some(read_explicit(r, "I062/SP")?.to_vec()),
                 _ => rec.other.push(UAP.read_raw(frn, r, at)?),
@@ -1009,6 +1266,10 @@ impl Cat062Record {
                     Ok(())
                 })?,
                 13 => put_opt(&self.track_status, b, |v, b| v.write(b))?,
+                14 => put_opt(&self.update_ages, b, |v, b| {
+                    v.write(b);
+                    Ok(())
+                })?,
                 17 => i16o(&self.measured_flight_level, b)?,
                 18 => i16o(&self.geometric_altitude, b)?,
                 19 => put_opt(&self.barometric_altitude, b, |v, b| {
@@ -1017,6 +1278,7 @@ impl Cat062Record {
                     Ok(())
                 })?,
                 20 => i16o(&self.rate_of_climb, b)?,
+                28 => put_opt(&self.measured_information, b, |v, b| v.write(b))?,
                 34 => put_opt(&self.reserved_expansion, b, |c, b| {
                     write_explicit(b, c, "I062/RE")
                 })?,

@@ -153,7 +153,7 @@ fn pcap_both_byte_orders_and_resolutions() {
             assert_eq!(d.t_ns, Some(want_ns));
             assert_eq!(
                 (d.src, d.dst, d.payload.as_slice()),
-                (src, dst, &b"\x22\x00\x04\x00"[..])
+                (src.into(), dst.into(), &b"\x22\x00\x04\x00"[..])
             );
         }
     }
@@ -194,9 +194,21 @@ fn link_types_vlan_and_unusable_packets() {
     let got = datagrams(&f);
     assert_eq!(got.len(), 4);
     assert_eq!(got[0].as_ref().unwrap().payload, b"xyz");
-    let e1 = got[1].as_ref().unwrap_err();
-    assert!(matches!(e1, CaptureError::Ipv4Fragment { more: true, .. }) && !e1.is_fatal());
-    assert!(matches!(got[2], Err(CaptureError::NotIpv4(0x0806))));
+    // A first fragment (more fragments set) of 11 octets, not a multiple of 8: no datagram
+    // can be made of it; dropped and counted at once.
+    let e = got[1].as_ref().unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CaptureError::IncompleteDatagram {
+                fragments: 1,
+                why: "inconsistent fragments",
+                ..
+            }
+        ) && !e.is_fatal(),
+        "{e:?}"
+    );
+    assert!(matches!(got[2], Err(CaptureError::NotIp(0x0806))));
     assert_eq!(got[3].as_ref().unwrap().payload, b"ok");
 
     let ip = eth[14..].to_vec();
@@ -205,7 +217,7 @@ fn link_types_vlan_and_unusable_packets() {
     sll.extend(&ip);
     for (link, frame) in [(link_type::RAW, ip.clone()), (link_type::LINUX_SLL, sll)] {
         let got = datagrams(&pcap(true, false, link, &[(T0, 0, frame)]));
-        assert_eq!(got[0].as_ref().unwrap().dst, dst, "link {link}");
+        assert_eq!(got[0].as_ref().unwrap().dst, dst.into(), "link {link}");
     }
     let got = datagrams(&pcap(false, false, 147, &[(T0, 0, ip)]));
     assert!(matches!(
@@ -323,7 +335,7 @@ fn recorded_samples() {
         .collect();
     assert_eq!(pcap.len(), 44);
     assert_eq!(pcap[0].t_ns, Some(1_369_900_442_942_827_000));
-    assert_eq!(pcap[0].dst, a("224.1.1.1:20103"));
+    assert_eq!(pcap[0].dst, a("224.1.1.1:20103").into());
     let (c, e) = counts(&pcap);
     assert_eq!(
         c,

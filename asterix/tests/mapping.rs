@@ -31,6 +31,7 @@ fn random_plot(r: &mut impl Rng, t_ns: i64, seq: u64) -> Plot {
         PlotFlags::MODE_3A_VALID,
         PlotFlags::FLIGHT_LEVEL_VALID,
         PlotFlags::TRACK_NUMBER_VALID,
+        PlotFlags::CALLSIGN_VALID,
     ] {
         if r.random_bool(0.7) {
             flags |= f;
@@ -63,6 +64,18 @@ fn random_plot(r: &mut impl Rng, t_ns: i64, seq: u64) -> Plot {
             r.random_range(0..=4095)
         } else {
             0
+        },
+        callsign: if has(PlotFlags::CALLSIGN_VALID) {
+            // Up to eight of the ICAO set's characters, space padded.
+            const SET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 ";
+            let n = r.random_range(1..=8);
+            let mut c = [b' '; 8];
+            for ch in c.iter_mut().take(n) {
+                *ch = SET[r.random_range(0..SET.len())];
+            }
+            c
+        } else {
+            [0; 8]
         },
         flags,
         ..Plot::default()
@@ -124,7 +137,10 @@ fn plots_survive_cat048_within_the_lsb_across_midnight() {
         );
         assert!(dt <= TOD_LSB_NS as i64 / 2, "plot {i}: time off by {dt} ns");
         (max_dr, max_da, max_dt) = (max_dr.max(dr), max_da.max(da), max_dt.max(dt));
-        assert_eq!(q.flags, p.flags, "plot {i}");
+        // Back from CAT048 a plot also knows its radar's SAC/SIC as received (I048/010).
+        assert_eq!(q.flags, p.flags | PlotFlags::DATA_SOURCE_VALID, "plot {i}");
+        assert_eq!(q.data_source, 25 << 8 | 147, "plot {i}");
+        assert_eq!(q.callsign, p.callsign, "plot {i}: I048/240");
         assert_eq!(
             (
                 q.flight_level_qfl,
@@ -298,6 +314,38 @@ fn records_that_are_not_measurements_are_rejected_with_their_reason() {
             "TYP {typ}"
         );
     }
+}
+
+/// I048/240 into the plot: a callsign of the ICAO set is carried (ASCII), one with a code
+/// outside it is dropped while the plot keeps everything else.
+#[test]
+fn aircraft_identification_is_carried_or_dropped_alone() {
+    let mut rec = good_record();
+    rec.aircraft_id = Some(boresight_asterix::Callsign::from_text("DLH4AB").expect("text"));
+    let p = plot_from_cat048_at(&rec, 7, 1_700_000_000_000_000_000, 1).expect("plot");
+    assert!(p.has(PlotFlags::CALLSIGN_VALID));
+    assert_eq!(&p.callsign, b"DLH4AB  ");
+    assert_eq!(p.callsign_text(), Some("DLH4AB"));
+    // Code 0 is not a character: the callsign goes, the plot stays.
+    rec.aircraft_id = Some(boresight_asterix::Callsign(0));
+    let p = plot_from_cat048_at(&rec, 7, 1_700_000_000_000_000_000, 1).expect("plot");
+    assert!(!p.has(PlotFlags::CALLSIGN_VALID));
+    assert_eq!(p.callsign, [0; 8]);
+    assert!(p.slant_range_m > 0.0);
+    // A plot whose callsign is not of the set cannot be sent as CAT048.
+    let bad = Plot {
+        callsign: *b"dlh4ab  ",
+        ..p
+    };
+    assert!(
+        cat048_from_plot(&bad, 25, 7).is_ok(),
+        "without the flag it is not sent"
+    );
+    let bad = Plot {
+        flags: p.flags | PlotFlags::CALLSIGN_VALID,
+        ..bad
+    };
+    assert!(cat048_from_plot(&bad, 25, 7).is_err());
 }
 
 #[test]

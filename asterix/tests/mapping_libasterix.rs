@@ -41,6 +41,60 @@ fn target(r: &mut impl Rng, id: u64) -> Target {
         status: status as u8,
         ..Target::default()
     }
+    .with_report(r)
+}
+
+trait WithReport {
+    fn with_report(self, r: &mut impl Rng) -> Self;
+}
+
+impl WithReport for Target {
+    /// v3: callsign, update times, the newest plot's measured report (each maybe absent).
+    fn with_report(self, r: &mut impl Rng) -> Target {
+        let t = self.time_utc_ns;
+        let ago = |r: &mut dyn rand::RngCore| {
+            if r.random_bool(0.8) {
+                t - r.random_range(0..70_000_000_000i64)
+            } else {
+                0
+            }
+        };
+        let callsigns = [*b"DLH4AB  ", *b"AFR1234 ", *b"BAW9    ", [0; 8]];
+        Target {
+            callsign: callsigns[r.random_range(0..4)],
+            started_utc_ns: t - r.random_range(0..100_000_000_000i64),
+            last_psr_utc_ns: ago(r),
+            last_ssr_utc_ns: ago(r),
+            last_mode_s_utc_ns: ago(r),
+            measured_flags: [0u8, 1, 2, 3, 5, 7][r.random_range(0..6)]
+                | Target::MEASURED_POSITION
+                | if r.random_bool(0.7) {
+                    Target::MEASURED_FLIGHT_LEVEL
+                } else {
+                    0
+                }
+                | if r.random_bool(0.8) {
+                    Target::MEASURED_DATA_SOURCE
+                } else {
+                    0
+                }
+                | if r.random_bool(0.2) {
+                    Target::MEASURED_SIMULATED
+                } else {
+                    0
+                },
+            measured_slant_range_m: r.random_range(1.0..255.0 * NM_M),
+            measured_azimuth_rad: r.random_range(0.0..TAU),
+            measured_flight_level_qfl: r.random_range(-60..=6000),
+            measured_mode_3a: if r.random_bool(0.8) {
+                Target::MODE_3A_PRESENT | r.random_range(0..=0o7777)
+            } else {
+                0
+            },
+            measured_data_source: r.random(),
+            ..self
+        }
+    }
 }
 
 fn plot(r: &mut impl Rng, seq: u64) -> Plot {
@@ -54,11 +108,13 @@ fn plot(r: &mut impl Rng, seq: u64) -> Plot {
         mode_s_address: r.random_range(1..=0xFF_FFFF),
         mode_3a: r.random_range(0..=0o7777),
         track_number: r.random_range(0..=4095),
+        callsign: [*b"DLH4AB  ", *b"AFR1234 ", *b"BAW9    "][r.random_range(0..3)],
         flags: PlotFlags::SSR
             | PlotFlags::MODE_S_VALID
             | PlotFlags::MODE_3A_VALID
             | PlotFlags::FLIGHT_LEVEL_VALID
-            | PlotFlags::TRACK_NUMBER_VALID,
+            | PlotFlags::TRACK_NUMBER_VALID
+            | PlotFlags::CALLSIGN_VALID,
         ..Plot::default()
     }
 }
@@ -147,7 +203,7 @@ fn libasterix_and_proj_read_our_targets_and_plots_back() {
     assert_eq!(theirs.len(), sent.len());
 
     let latlon_lsb_deg = 180.0 / f64::from(1u32 << 25);
-    let (mut n062, mut n048) = (0, 0);
+    let (mut n062, mut n048, mut n_reported) = (0, 0, 0);
     let (mut max_dlat, mut max_dxy, mut max_dv) = (0.0f64, 0.0f64, 0.0f64);
     let (mut max_drho, mut max_dtheta) = (0.0f64, 0.0f64);
     for ((ts, ps), t) in sent.iter().zip(&theirs) {
@@ -203,6 +259,8 @@ fn libasterix_and_proj_read_our_targets_and_plots_back() {
                 (n(rec, "010.SAC"), n(rec, "010.SIC"), n(rec, "015")),
                 (25, 100, 4)
             );
+            check_report(tg, rec);
+            n_reported += 1;
         }
         for (p, rec) in ps.iter().zip(&recs) {
             n048 += 1;
@@ -228,6 +286,8 @@ fn libasterix_and_proj_read_our_targets_and_plots_back() {
             assert_eq!(n(rec, "070.MODE3A"), u64::from(p.mode_3a));
             assert_eq!((n(rec, "070.V"), n(rec, "070.G")), (0, 0));
             assert_eq!((n(rec, "010.SAC"), n(rec, "010.SIC")), (25, 7));
+            let id = rec["s"]["240"].as_str().expect("I048/240 text");
+            assert_eq!(id.trim_end(), p.callsign_text().expect("callsign"));
         }
     }
     eprintln!(
@@ -236,5 +296,82 @@ fn libasterix_and_proj_read_our_targets_and_plots_back() {
          {n048} CAT048 plots: ρ within {max_drho:.3} m, θ within {max_dtheta:.2e} rad",
         latlon_lsb_deg / 2.0
     );
-    assert_eq!((n062, n048), (400, 400));
+    assert_eq!((n062, n048, n_reported), (400, 400, 400));
+}
+
+/// I062/245, 290 and 340 as libasterix reads them, against the target's v3 fields.
+fn check_report(tg: &Target, rec: &Value) {
+    let ctx = format!("track {}", tg.track_id);
+    let has = |k: &str| !rec["nodes"][k].is_null();
+    match tg.callsign_text() {
+        Some(c) => {
+            assert_eq!(n(rec, "245.STI"), 0, "{ctx}");
+            assert_eq!(
+                rec["s"]["245.CHR"].as_str().map(str::trim_end),
+                Some(c),
+                "{ctx}"
+            );
+        }
+        None => assert!(rec["items"]["245"].is_null(), "{ctx}"),
+    }
+    for (k, at) in [
+        ("290.TRK", tg.started_utc_ns),
+        ("290.PSR", tg.last_psr_utc_ns),
+        ("290.SSR", tg.last_ssr_utc_ns),
+        ("290.MDS", tg.last_mode_s_utc_ns),
+    ] {
+        if at == 0 {
+            assert!(!has(k), "{ctx}: {k}");
+        } else {
+            let age_s = ((tg.time_utc_ns - at) as f64 * 1e-9).min(63.75);
+            assert!((q(rec, k) - age_s).abs() <= 0.125 + 1e-9, "{ctx}: {k}");
+        }
+    }
+    let f = tg.measured_flags;
+    if f & Target::MEASURED_DATA_SOURCE != 0 {
+        let [sac, sic] = tg.measured_data_source.to_be_bytes();
+        assert_eq!(
+            (n(rec, "340.SID.SAC"), n(rec, "340.SID.SIC")),
+            (u64::from(sac), u64::from(sic)),
+            "{ctx}"
+        );
+    } else {
+        assert!(!has("340.SID.SAC"), "{ctx}");
+    }
+    let drho = (q(rec, "340.POS.RHO") * NM_M - tg.measured_slant_range_m).abs();
+    assert!(drho <= NM_M / 512.0 + 1e-9, "{ctx}: ρ off by {drho} m");
+    let dtheta = Azimuth::from_degrees(q(rec, "340.POS.THETA"))
+        .signed_diff_rad(Azimuth::from_radians(tg.measured_azimuth_rad))
+        .abs();
+    assert!(
+        dtheta <= TAU / 131_072.0 + 1e-12,
+        "{ctx}: θ off by {dtheta}"
+    );
+    if f & Target::MEASURED_FLIGHT_LEVEL != 0 {
+        let fl = f64::from(tg.measured_flight_level_qfl) / 4.0;
+        assert_eq!(q(rec, "340.MDC.LMC"), fl, "{ctx}");
+        assert_eq!((n(rec, "340.MDC.V"), n(rec, "340.MDC.G")), (0, 0), "{ctx}");
+    } else {
+        assert!(!has("340.MDC.LMC"), "{ctx}");
+    }
+    if tg.measured_mode_3a & Target::MODE_3A_PRESENT != 0 {
+        assert_eq!(
+            n(rec, "340.MDA.MODE3A"),
+            u64::from(tg.measured_mode_3a & 0o7777),
+            "{ctx}"
+        );
+    } else {
+        assert!(!has("340.MDA.MODE3A"), "{ctx}");
+    }
+    match f & Target::MEASURED_TYP_MASK {
+        0 => assert!(!has("340.TYP.TYP"), "{ctx}"),
+        typ => {
+            assert_eq!(n(rec, "340.TYP.TYP"), u64::from(typ), "{ctx}");
+            assert_eq!(
+                n(rec, "340.TYP.SIM") == 1,
+                f & Target::MEASURED_SIMULATED != 0,
+                "{ctx}"
+            );
+        }
+    }
 }

@@ -205,6 +205,184 @@ fn tshark_decodes_our_cat062_item_by_item() {
     }
 }
 
+/// Targets with what v3 added: callsign, update times, the newest plot's measured report.
+fn targets_v3() -> Vec<Target> {
+    let callsigns = [*b"DLH4AB  ", *b"AFR1234 ", [0; 8], *b"EZY77QX "];
+    targets()
+        .into_iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let k = i as i64;
+            let typ = [1u8, 2, 3, 5, 7, 0][i % 6];
+            Target {
+                callsign: callsigns[i % callsigns.len()],
+                // Ages: 0.25 s steps, one beyond the 63.75 s the item can carry.
+                started_utc_ns: t.time_utc_ns - (1 + k * 3) * 1_750_000_000,
+                last_psr_utc_ns: if i % 3 == 1 {
+                    0
+                } else {
+                    t.time_utc_ns - k * 250_000_000
+                },
+                last_ssr_utc_ns: t.time_utc_ns - k * 500_000_000,
+                last_mode_s_utc_ns: if i % 2 == 0 {
+                    0
+                } else {
+                    t.time_utc_ns - 4_000_000_000
+                },
+                measured_flags: typ
+                    | Target::MEASURED_POSITION
+                    | if i % 4 != 3 {
+                        Target::MEASURED_FLIGHT_LEVEL
+                    } else {
+                        0
+                    }
+                    | if i % 5 != 2 {
+                        Target::MEASURED_DATA_SOURCE
+                    } else {
+                        0
+                    }
+                    | if i % 7 == 0 {
+                        Target::MEASURED_SIMULATED
+                    } else {
+                        0
+                    },
+                measured_slant_range_m: 15_000.0 + i as f64 * 8_123.0,
+                measured_azimuth_rad: (i as f64 * 23.7).to_radians(),
+                measured_flight_level_qfl: 300 + i as i16 * 41 - 200,
+                measured_mode_3a: if i % 4 == 2 {
+                    0
+                } else {
+                    Target::MODE_3A_PRESENT | ((i as u16 * 0o321) & 0o7777)
+                },
+                measured_data_source: 25 << 8 | (i as u16 % 4 + 1),
+                ..t
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn tshark_decodes_our_cat062_identification_ages_and_measured_information() {
+    let dir = common::scratch("tshark062v3");
+    let plane = Stereographic::new(Geodetic::from_degrees(48.35, 11.78, 0.0));
+    let targets = targets_v3();
+    let payloads: Vec<Vec<u8>> = targets
+        .iter()
+        .map(|t| {
+            let rec = cat062_from_target(
+                t,
+                25,
+                100,
+                1,
+                &plane,
+                time_of_day_from_utc_ns(t.time_utc_ns),
+            )
+            .expect("representable");
+            encode_datagram(&[Block::Cat062(vec![rec])]).expect("encode")
+        })
+        .collect();
+    let pcap = dir.join("cat062v3.pcap");
+    write_pcap(&pcap, &payloads);
+    let fields = [
+        "asterix.062_245_STI",
+        "asterix.062_245_CHR",
+        "asterix.062_290_TRK_VALUE",
+        "asterix.062_290_PSR_VALUE",
+        "asterix.062_290_SSR_VALUE",
+        "asterix.062_290_MDS_VALUE",
+        "asterix.062_340_SID_SAC",
+        "asterix.062_340_SID_SIC",
+        "asterix.062_340_POS_RHO",
+        "asterix.062_340_POS_THETA",
+        "asterix.062_340_MDC_LMC",
+        "asterix.062_340_MDA_MODE3A",
+        "asterix.062_340_TYP_TYP",
+        "asterix.062_340_TYP_SIM",
+        "asterix.062_340_MDC_V",
+        "asterix.062_340_MDA_V",
+    ];
+    let rows = decode(&pcap, &fields);
+    assert_eq!(rows.len(), targets.len(), "one decoded packet per datagram");
+    let empty = |s: &str| s.trim().is_empty();
+    for (t, row) in targets.iter().zip(&rows) {
+        let ctx = format!("track {}: {row:?}", t.track_id);
+        assert_eq!(row.len(), fields.len(), "{ctx}");
+        match t.callsign_text() {
+            Some(c) => {
+                assert_eq!(int(&row[0]), 0, "{ctx}: STI 0, downlinked");
+                assert_eq!(row[1].trim(), c, "{ctx}");
+            }
+            None => assert!(empty(&row[0]) && empty(&row[1]), "{ctx}"),
+        }
+        let age = |at: i64| {
+            (at != 0).then(|| {
+                ((t.time_utc_ns - at) as f64 * 1e-9 / 0.25)
+                    .round()
+                    .min(255.0)
+                    * 0.25
+            })
+        };
+        for (col, at) in [
+            (2, t.started_utc_ns),
+            (3, t.last_psr_utc_ns),
+            (4, t.last_ssr_utc_ns),
+            (5, t.last_mode_s_utc_ns),
+        ] {
+            match age(at) {
+                Some(a) => assert!((num(&row[col]) - a).abs() < 1e-9, "{ctx}: {}", fields[col]),
+                None => assert!(empty(&row[col]), "{ctx}: {}", fields[col]),
+            }
+        }
+        let f = t.measured_flags;
+        if f & Target::MEASURED_DATA_SOURCE != 0 {
+            let [sac, sic] = t.measured_data_source.to_be_bytes();
+            assert_eq!(
+                (int(&row[6]), int(&row[7])),
+                (u64::from(sac), u64::from(sic)),
+                "{ctx}"
+            );
+        } else {
+            assert!(empty(&row[6]) && empty(&row[7]), "{ctx}");
+        }
+        // POS: RHO in NM (1/256 NM), THETA in degrees (360/2^16 °), to half an LSB.
+        let rho_nm = t.measured_slant_range_m / 1852.0;
+        assert!((num(&row[8]) - rho_nm).abs() <= 0.5 / 256.0 + 1e-9, "{ctx}");
+        let theta_deg = t.measured_azimuth_rad.to_degrees().rem_euclid(360.0);
+        assert!(
+            (num(&row[9]) - theta_deg).abs() <= 0.5 * 360.0 / 65_536.0 + 1e-9,
+            "{ctx}"
+        );
+        if f & Target::MEASURED_FLIGHT_LEVEL != 0 {
+            let fl = f64::from(t.measured_flight_level_qfl) / 4.0;
+            assert!((num(&row[10]) - fl).abs() < 1e-9, "{ctx}");
+            assert_eq!(int(&row[14]), 0, "{ctx}: MDC validated");
+        } else {
+            assert!(empty(&row[10]), "{ctx}");
+        }
+        if t.measured_mode_3a & Target::MODE_3A_PRESENT != 0 {
+            assert_eq!(
+                int(&row[11]),
+                u64::from(t.measured_mode_3a & 0o7777),
+                "{ctx}"
+            );
+            assert_eq!(int(&row[15]), 0, "{ctx}: MDA validated");
+        } else {
+            assert!(empty(&row[11]), "{ctx}");
+        }
+        match f & Target::MEASURED_TYP_MASK {
+            0 => assert!(empty(&row[12]), "{ctx}"),
+            typ => {
+                assert_eq!(int(&row[12]), u64::from(typ), "{ctx}");
+                assert_eq!(
+                    int(&row[13]) == 1,
+                    f & Target::MEASURED_SIMULATED != 0,
+                    "{ctx}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn tshark_decodes_our_cat048_item_by_item() {
     let dir = common::scratch("tshark048");

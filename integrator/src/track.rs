@@ -69,6 +69,9 @@ pub(crate) struct Track {
     mode_s: ModeS,
     /// Measurement time and code of the newest plot with a Mode 3/A code.
     mode_3a: Option<(i64, u16)>,
+    /// What the target repeats for CAT062 (I062/245, 290): the first plot's time, the
+    /// newest PSR / SSR / Mode S plot's times, the newest callsign with its time.
+    reports: ReportTimes,
     /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
     /// at every change of state.
     pub bound: GateBounds,
@@ -100,6 +103,10 @@ impl Track {
             altitude: None,
             mode_s: ModeS::Unknown,
             mode_3a: None,
+            reports: ReportTimes {
+                started_utc_ns: m.t_utc_ns,
+                ..ReportTimes::default()
+            },
             bound: GateBounds {
                 current: MotionBound::of(&state),
                 previous: None,
@@ -248,6 +255,7 @@ impl Track {
     }
 
     fn note_identity(&mut self, m: &Measurement) {
+        self.reports.note(m);
         if let Some(h) = m.origin.altitude_m {
             if self.altitude.is_none_or(|(t, _)| m.t_utc_ns >= t) {
                 self.altitude = Some((m.t_utc_ns, h));
@@ -264,6 +272,65 @@ impl Track {
                 ModeS::Known(b) if b == a => ModeS::Known(a),
                 _ => ModeS::Conflict,
             };
+        }
+    }
+
+    /// `target` with what the track reports besides its state (the newest plot's measured
+    /// information, callsign, update times: CAT062 I062/245, 290, 340).
+    pub fn reported(&self, target: boresight_wire::Target) -> boresight_wire::Target {
+        use boresight_wire::Target as T;
+        let r = &self.newest.report;
+        let typ = match (r.psr, r.ssr, r.mode_s) {
+            (false, false, _) => 0,
+            (true, false, _) => 1,
+            (false, true, false) => 2,
+            (true, true, false) => 3,
+            (false, true, true) => 5,
+            (true, true, true) => 7,
+        };
+        let position = r.measured_slant_range_m.is_finite() && r.measured_slant_range_m > 0.0;
+        let flags = typ
+            | if position { T::MEASURED_POSITION } else { 0 }
+            | if r.flight_level_qfl.is_some() {
+                T::MEASURED_FLIGHT_LEVEL
+            } else {
+                0
+            }
+            | if r.data_source.is_some() {
+                T::MEASURED_DATA_SOURCE
+            } else {
+                0
+            }
+            | if r.simulated {
+                T::MEASURED_SIMULATED
+            } else {
+                0
+            };
+        let t = &self.reports;
+        T {
+            measured_flight_level_qfl: r.flight_level_qfl.unwrap_or(0),
+            measured_mode_3a: self
+                .newest
+                .mode_3a
+                .map_or(0, |c| T::MODE_3A_PRESENT | (c & 0x0FFF)),
+            measured_flags: flags,
+            started_utc_ns: t.started_utc_ns,
+            last_psr_utc_ns: t.last_psr_utc_ns,
+            last_ssr_utc_ns: t.last_ssr_utc_ns,
+            last_mode_s_utc_ns: t.last_mode_s_utc_ns,
+            measured_slant_range_m: if position {
+                r.measured_slant_range_m
+            } else {
+                0.0
+            },
+            measured_azimuth_rad: if position {
+                r.measured_azimuth_rad
+            } else {
+                0.0
+            },
+            callsign: t.callsign.map_or([0; 8], |(_, c)| c),
+            measured_data_source: r.data_source.unwrap_or(0),
+            ..target
         }
     }
 
@@ -319,5 +386,35 @@ impl Track {
             .fold(0u32, |m, &(_, r)| {
                 m | 1u32.checked_shl(r as u32).unwrap_or(0)
             })
+    }
+}
+
+/// The times and identification a track reports (see [`Track::reported`]); 0 = never.
+#[derive(Debug, Clone, Copy, Default)]
+struct ReportTimes {
+    started_utc_ns: i64,
+    last_psr_utc_ns: i64,
+    last_ssr_utc_ns: i64,
+    last_mode_s_utc_ns: i64,
+    callsign: Option<(i64, [u8; 8])>,
+}
+
+impl ReportTimes {
+    fn note(&mut self, m: &Measurement) {
+        let (t, r) = (m.t_utc_ns, &m.origin.report);
+        self.started_utc_ns = self.started_utc_ns.min(t);
+        let newest = |last: &mut i64, seen: bool| {
+            if seen {
+                *last = (*last).max(t);
+            }
+        };
+        newest(&mut self.last_psr_utc_ns, r.psr);
+        newest(&mut self.last_ssr_utc_ns, r.ssr);
+        newest(&mut self.last_mode_s_utc_ns, r.mode_s);
+        if let Some(c) = r.callsign {
+            if self.callsign.is_none_or(|(tc, _)| t >= tc) {
+                self.callsign = Some((t, c));
+            }
+        }
     }
 }

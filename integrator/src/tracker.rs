@@ -54,7 +54,7 @@ use crate::prefilter::GateBounds;
 use crate::score::ScoreThresholds;
 use crate::spatial_index::UniformGrid;
 use crate::track::{Filters, Sequencing, Track};
-use crate::types::{Measurement, PlotOrigin, PlotPolar};
+use crate::types::{Measurement, PlotOrigin, PlotPolar, PlotReport};
 use crate::updater::ImmKalmanUpdater;
 use boresight_geo::{Azimuth, Geodetic, PlaneXy, Stereographic};
 use boresight_wire::{
@@ -510,6 +510,7 @@ impl Tracker {
                     bias_sigma_rad: corrected.bias_sigma_rad,
                     range_bias_sigma_m: corrected.range_bias_sigma_m,
                 },
+                report: PlotReport::of(plot),
             },
         })
     }
@@ -947,7 +948,7 @@ impl Tracker {
                 .identity()
                 .mode_3a
                 .map_or(0, |c| Target::MODE_3A_PRESENT | (c & 0x0FFF)),
-            _reserved2: [0; 6],
+            ..track.reported(Target::default())
         }
     }
 }

@@ -124,6 +124,50 @@ pub struct PlotOrigin {
     pub altitude_m: Option<f64>,
     /// The corrected polar measurement.
     pub polar: PlotPolar,
+    /// What the plot reported, passed on in the target's CAT062 I062/245, 290 and 340 only.
+    pub report: PlotReport,
+}
+
+/// A plot's report as the radar sent it (the published target's measured information,
+/// identification and update ages); never used for association or fusion.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlotReport {
+    /// Slant range and azimuth before any correction, m and rad.
+    pub measured_slant_range_m: f64,
+    pub measured_azimuth_rad: f64,
+    /// Flight level, 1/4 FL.
+    pub flight_level_qfl: Option<i16>,
+    /// Aircraft identification, ASCII (I048/240).
+    pub callsign: Option<[u8; 8]>,
+    /// SAC × 256 + SIC as received.
+    pub data_source: Option<u16>,
+    /// Primary, secondary (SSR or Mode S) and Mode S detection.
+    pub psr: bool,
+    pub ssr: bool,
+    pub mode_s: bool,
+    pub simulated: bool,
+}
+
+impl PlotReport {
+    /// The plot's report ([`boresight_wire::Plot`] → what its target repeats).
+    pub fn of(plot: &boresight_wire::Plot) -> Self {
+        use boresight_wire::PlotFlags as F;
+        let ssr = plot.has(F::SSR);
+        Self {
+            measured_slant_range_m: boresight_wire::correction::measured_slant_range_m(plot),
+            measured_azimuth_rad: boresight_wire::correction::measured_azimuth_rad(plot),
+            flight_level_qfl: plot
+                .has(F::FLIGHT_LEVEL_VALID)
+                .then_some(plot.flight_level_qfl),
+            callsign: plot.has(F::CALLSIGN_VALID).then_some(plot.callsign),
+            data_source: plot.has(F::DATA_SOURCE_VALID).then_some(plot.data_source),
+            psr: plot.has(F::PSR),
+            ssr,
+            // A Mode S detection: a secondary one that carried the aircraft address.
+            mode_s: ssr && plot.has(F::MODE_S_VALID),
+            simulated: plot.has(F::SIMULATED),
+        }
+    }
 }
 
 /// One plot as a position measurement in the system plane.

@@ -35,8 +35,12 @@ impl PlotFlags {
     pub const PSR: u32 = 1 << 6;
     /// Secondary (SSR / Mode S) contribution.
     pub const SSR: u32 = 1 << 7;
+    /// `callsign` holds the aircraft identification (I048/240), ASCII. (v3)
+    pub const CALLSIGN_VALID: u32 = 1 << 8;
+    /// `data_source` holds the radar's SAC/SIC as received (I048/010). (v3)
+    pub const DATA_SOURCE_VALID: u32 = 1 << 9;
     /// Every bit defined above; any other bit set makes the plot invalid.
-    pub const ALL: u32 = (1 << 8) - 1;
+    pub const ALL: u32 = (1 << 10) - 1;
 }
 
 /// One radar plot (detection), fixed size, no pointers.
@@ -44,12 +48,13 @@ impl PlotFlags {
 /// Azimuth and range are as *measured* by the radar (with its registration errors), unless
 /// [`PlotFlags::CORRECTED_AT_SOURCE`] is set; the time is always the radar's own stamp.
 ///
-/// Layout version 2 (104 bytes): version 1 (80 bytes) had no range or time correction at
-/// source. The type name carries the version, so a process of the other layout cannot open the
+/// Layout version 3 (120 bytes): version 2 (104 bytes) had no aircraft identification
+/// (`callsign`) and no `data_source`; version 1 (80 bytes) had no range or time correction at
+/// source. The type name carries the version, so a process of another layout cannot open the
 /// plots services.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::Plot::v2")]
+#[type_name("boresight::Plot::v3")]
 pub struct Plot {
     /// Measurement time: the instant the beam crossed the target, UTC ns since the Unix epoch,
     /// by the radar's clock (time-stamp offset included; never corrected at source).
@@ -87,9 +92,29 @@ pub struct Plot {
     pub track_number: u16,
     /// [`PlotFlags`] bits.
     pub flags: u32,
+    /// Aircraft identification (callsign, I048/240) as ASCII: up to eight characters of
+    /// A–Z, 0–9 and space, padded with spaces; valid with CALLSIGN_VALID, all zero otherwise.
+    /// Never used for association. (v3)
+    pub callsign: [u8; 8],
+    /// The radar's data source identifier as received, SAC × 256 + SIC (I048/010); valid
+    /// with DATA_SOURCE_VALID. Sent on as the sensor of I062/340. (v3)
+    pub data_source: u16,
+    pub _reserved: [u8; 6],
 }
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
-const _: () = assert!(std::mem::size_of::<Plot>() == 104 && std::mem::align_of::<Plot>() == 8);
+// v3 (120 bytes) added `callsign` and `data_source`; v2 was 104.
+const _: () = assert!(std::mem::size_of::<Plot>() == 120 && std::mem::align_of::<Plot>() == 8);
+
+/// The layout version in the plot's type name (`boresight::Plot::v3`).
+pub const PLOT_LAYOUT_VERSION: u32 = 3;
+
+/// Whether `callsign` is a valid aircraft identification: the ICAO 6-bit set's characters
+/// (A–Z, 0–9, space) only.
+pub fn is_valid_callsign(callsign: &[u8; 8]) -> bool {
+    callsign
+        .iter()
+        .all(|&c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == b' ')
+}
 
 impl Default for Plot {
     fn default() -> Self {
@@ -111,6 +136,9 @@ impl Default for Plot {
             mode_3a: 0,
             track_number: 0,
             flags: 0,
+            callsign: [0; 8],
+            data_source: 0,
+            _reserved: [0; 6],
         }
     }
 }
@@ -132,7 +160,7 @@ pub enum PlotRejection {
     BadTime,
     #[error("unknown flag bits or inconsistent flags")]
     BadFlags,
-    #[error("Mode S address wider than 24 bits or Mode 3/A wider than 12 bits")]
+    #[error("Mode S address wider than 24 bits, Mode 3/A wider than 12 bits or a callsign outside A-Z, 0-9, space")]
     BadIdentity,
     #[error("applied correction beyond {MAX_AZIMUTH_CORRECTION_RAD} rad, {MAX_RANGE_BIAS_M} m, {MAX_RANGE_GAIN_PPM} ppm or {MAX_TIME_BIAS_S} s")]
     CorrectionOutOfBounds,
@@ -201,6 +229,14 @@ impl Plot {
         self.flags & flag != 0
     }
 
+    /// The aircraft identification, trailing spaces removed, if the plot has one.
+    pub fn callsign_text(&self) -> Option<&str> {
+        self.has(PlotFlags::CALLSIGN_VALID)
+            .then(|| std::str::from_utf8(&self.callsign).ok())
+            .flatten()
+            .map(|s| s.trim_end_matches(' '))
+    }
+
     /// Validates one plot on its own (stateless checks). Ordering checks
     /// (time running backwards, duplicates) need the radar's history and are
     /// done by [`crate::check::PlotOrderCheck`]; a consumer runs both as one
@@ -245,6 +281,7 @@ impl Plot {
         }
         if (self.has(PlotFlags::MODE_S_VALID) && self.mode_s_address > 0x00FF_FFFF)
             || (self.has(PlotFlags::MODE_3A_VALID) && self.mode_3a > 0o7777)
+            || (self.has(PlotFlags::CALLSIGN_VALID) && !is_valid_callsign(&self.callsign))
         {
             return Err(PlotRejection::BadIdentity);
         }
@@ -331,7 +368,14 @@ pub(crate) mod tests {
         let radars = RadarSet::new([1, 2]);
         assert_eq!(good().validate(&radars), Ok(()));
         type Defect = (fn(&mut Plot), PlotRejection);
-        let cases: [Defect; 13] = [
+        let cases: [Defect; 14] = [
+            (
+                |p| {
+                    p.flags |= PlotFlags::CALLSIGN_VALID;
+                    p.callsign = *b"ab12    ";
+                },
+                PlotRejection::BadIdentity,
+            ),
             (|p| p.radar_id = 9, PlotRejection::UnknownRadar),
             (|p| p.slant_range_m = f64::NAN, PlotRejection::NonFinite),
             (|p| p.azimuth_rad = f64::INFINITY, PlotRejection::NonFinite),

@@ -140,7 +140,7 @@ pub fn config_with_prefix(prefix: &str) -> Result<Config, ServiceError> {
 }
 
 /// iceoryx2 refuses a service whose payload type name differs from the opener's: with the
-/// pinned, versioned type names (`boresight::Correction::v2`, `boresight::Plot::v2`) that is a
+/// pinned, versioned type names (`boresight::Correction::v2`, `boresight::Plot::v3`) that is a
 /// process built against another wire layout. Says so, instead of the bare variant name.
 fn layout_hint(cause: String) -> String {
     if cause.contains("IncompatibleTypes") {
@@ -149,7 +149,7 @@ fn layout_hint(cause: String) -> String {
              another wire layout version is running under this prefix; this one reads \
              Correction layout v{}, {})",
             crate::correction::CORRECTION_LAYOUT_VERSION,
-            "boresight::Plot::v2"
+            "boresight::Plot::v3"
         )
     } else {
         cause

@@ -28,7 +28,7 @@ impl TargetStatus {
 /// One track update.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
-#[type_name("boresight::Target::v2")]
+#[type_name("boresight::Target::v3")]
 pub struct Target {
     /// System track number, unique for the run; never 0.
     pub track_id: u64,
@@ -64,11 +64,44 @@ pub struct Target {
     /// Mode 3/A code of the track's newest plot with one (12 bits, octal digits ABCD), with
     /// [`Target::MODE_3A_PRESENT`] set; 0 = none. (v2)
     pub mode_3a: u16,
-    pub _reserved2: [u8; 6],
+    // --- v3: what the newest plot measured (I062/340), identification, update ages. ---
+    /// Flight level of the newest plot (the last measurement), 1/4 FL; valid with
+    /// [`Target::MEASURED_FLIGHT_LEVEL`] in `measured_flags`.
+    pub measured_flight_level_qfl: i16,
+    /// Mode 3/A code of the newest plot (not of the newest plot with a code, as `mode_3a`),
+    /// with [`Target::MODE_3A_PRESENT`] set; 0 = the newest plot had none.
+    pub measured_mode_3a: u16,
+    /// The newest plot's detection type, I048/020 TYP (0 none known, 1 PSR, 2 SSR, 3 SSR +
+    /// PSR, 5 Mode S roll-call, 7 Mode S roll-call + PSR) in bits 0-2, and the
+    /// `MEASURED_*` bits.
+    pub measured_flags: u8,
+    pub _reserved2: u8,
+    /// Time of the track's first plot, UTC ns (track age, I062/290 TRK).
+    pub started_utc_ns: i64,
+    /// Measurement time of the newest plot with a primary (PSR), a secondary (SSR or Mode S)
+    /// and a Mode S detection, UTC ns; 0 = never (I062/290 PSR, SSR, MDS ages).
+    pub last_psr_utc_ns: i64,
+    pub last_ssr_utc_ns: i64,
+    pub last_mode_s_utc_ns: i64,
+    /// The newest plot's slant range and azimuth as the radar reported them (before any
+    /// correction; I062/340 POS), m and rad; valid with [`Target::MEASURED_POSITION`].
+    pub measured_slant_range_m: f64,
+    pub measured_azimuth_rad: f64,
+    /// Aircraft identification of the newest plot with one (I048/240 → I062/245), ASCII,
+    /// space padded; all zero = none. Never used for association.
+    pub callsign: [u8; 8],
+    /// SAC × 256 + SIC of the radar of the newest plot as it sent it (I062/340 SID); valid
+    /// with [`Target::MEASURED_DATA_SOURCE`].
+    pub measured_data_source: u16,
+    pub _reserved3: [u8; 6],
 }
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
-// v2 (184 bytes) added `mode_3a`; v1 was 176.
-const _: () = assert!(std::mem::size_of::<Target>() == 184 && std::mem::align_of::<Target>() == 8);
+// v3 (248 bytes) added the measured information, callsign and update times; v2 (184 bytes)
+// added `mode_3a`; v1 was 176.
+const _: () = assert!(std::mem::size_of::<Target>() == 248 && std::mem::align_of::<Target>() == 8);
+
+/// The layout version in the target's type name (`boresight::Target::v3`).
+pub const TARGET_LAYOUT_VERSION: u32 = 3;
 
 const _: () = assert!(MAX_RADARS <= 32, "radar_mask is 32 bits");
 
@@ -93,7 +126,19 @@ impl Default for Target {
             status: TargetStatus::Tentative as u8,
             _reserved: 0,
             mode_3a: 0,
-            _reserved2: [0; 6],
+            measured_flight_level_qfl: 0,
+            measured_mode_3a: 0,
+            measured_flags: 0,
+            _reserved2: 0,
+            started_utc_ns: 0,
+            last_psr_utc_ns: 0,
+            last_ssr_utc_ns: 0,
+            last_mode_s_utc_ns: 0,
+            measured_slant_range_m: 0.0,
+            measured_azimuth_rad: 0.0,
+            callsign: [0; 8],
+            measured_data_source: 0,
+            _reserved3: [0; 6],
         }
     }
 }
@@ -128,6 +173,24 @@ pub enum TargetRejection {
 impl Target {
     /// Set in [`Target::mode_3a`] when the track has a Mode 3/A code.
     pub const MODE_3A_PRESENT: u16 = 0x8000;
+    /// `measured_flags`: bits 0-2 are the newest plot's detection type (I048/020 TYP).
+    pub const MEASURED_TYP_MASK: u8 = 0b111;
+    /// `measured_flags`: `measured_slant_range_m` / `measured_azimuth_rad` hold the newest plot.
+    pub const MEASURED_POSITION: u8 = 1 << 3;
+    /// `measured_flags`: `measured_flight_level_qfl` holds the newest plot's flight level.
+    pub const MEASURED_FLIGHT_LEVEL: u8 = 1 << 4;
+    /// `measured_flags`: `measured_data_source` holds the newest plot's SAC/SIC.
+    pub const MEASURED_DATA_SOURCE: u8 = 1 << 5;
+    /// `measured_flags`: the newest plot was simulated.
+    pub const MEASURED_SIMULATED: u8 = 1 << 6;
+
+    /// The track's aircraft identification, trailing spaces removed, if it has one.
+    pub fn callsign_text(&self) -> Option<&str> {
+        (self.callsign != [0; 8])
+            .then(|| std::str::from_utf8(&self.callsign).ok())
+            .flatten()
+            .map(|s| s.trim_end_matches(' '))
+    }
 
     /// The track's Mode 3/A code (12 bits), if it has one.
     pub fn mode_3a_code(&self) -> Option<u16> {

@@ -1,27 +1,46 @@
 //! Recorded ASTERIX: raw files of concatenated blocks, and pcap / pcapng captures of UDP
-//! feeds (Ethernet with 802.1Q/802.1ad tags, Linux cooked SLL/SLL2, raw IPv4, BSD
-//! loopback), turned into UDP payloads with their capture time and addresses.
+//! feeds (Ethernet with 802.1Q/802.1ad tags, Linux cooked SLL/SLL2, raw IPv4/IPv6, BSD
+//! loopback; IPv4 and IPv6, fragmented or not), turned into UDP payloads with their
+//! capture time and addresses.
 //!
 //! Readers stream from any [`std::io::Read`]; nothing is loaded whole. A packet that is
-//! not an IPv4/UDP datagram (ARP, IPv6, TCP, a fragment, a frame cut by the snap length)
-//! is reported as a non-fatal [`CaptureError`] and reading goes on; a damaged file ends
-//! the iteration with a fatal one ([`CaptureError::is_fatal`]).
+//! not an IP/UDP datagram (ARP, TCP, a frame cut by the snap length) is reported as a
+//! non-fatal [`CaptureError`] and reading goes on; fragments are reassembled
+//! ([`Reassembler`]: bounded, a datagram that never completes is a counted
+//! [`CaptureError::IncompleteDatagram`]); a damaged file ends the iteration with a fatal
+//! error ([`CaptureError::is_fatal`]).
+//!
+//! Why our own readers rather than the `pcap-file` crate: these stream, know the link
+//! types radar captures use, report every unusable packet as a counted non-fatal error and
+//! are fuzzed (tests/fuzz*.rs); `pcap-file` reads the same two file formats and nothing
+//! of the IP layer, where IPv6 and fragments live.
 
+mod defrag;
 mod net;
 mod pcap;
 mod pcapng;
 mod raw;
 mod write;
 
-pub use net::{link_type, udp_from_frame, UdpView};
+pub use defrag::{
+    IncompleteReason, Reassembled, Reassembler, FRAGMENT_TIMEOUT_NS, FRAGMENT_TIMEOUT_PACKETS,
+    MAX_FRAGMENTS_PER_DATAGRAM, MAX_PENDING_DATAGRAMS, MAX_REASSEMBLED_OCTETS,
+};
+pub use net::{
+    ip_from_frame, link_type, udp_from_frame, FragmentKey, FragmentView, IpView, UdpView,
+};
 pub use pcap::PcapReader;
 pub use pcapng::PcapngReader;
 pub use raw::{RawAsterixReader, RawFileBlock};
-pub use write::{udp_ethernet_frame, PcapWriter};
+pub use write::{
+    ipv4_fragment_frames, ipv6_fragment_frames, udp_ethernet_frame, udp_ipv6_ethernet_frame,
+    PcapWriter, PcapngWriter,
+};
 
+use std::collections::VecDeque;
 use std::fs::File;
 use std::io::{BufReader, Read};
-use std::net::SocketAddrV4;
+use std::net::SocketAddr;
 use std::path::Path;
 
 /// Largest packet or block accepted from a file; larger sizes are taken as corruption.
@@ -45,10 +64,10 @@ pub struct Packet {
 pub struct UdpDatagram {
     /// Capture time, ns since the Unix epoch (UTC); `None` when the capture has none.
     pub t_ns: Option<i64>,
-    /// Source address and port.
-    pub src: SocketAddrV4,
+    /// Source address and port (IPv4 or IPv6).
+    pub src: SocketAddr,
     /// Destination address and port (a multicast group for most radar feeds).
-    pub dst: SocketAddrV4,
+    pub dst: SocketAddr,
     /// UDP payload (link-layer padding removed).
     pub payload: Vec<u8>,
 }
@@ -75,15 +94,24 @@ pub enum CaptureError {
     /// A packet of a link type this reader cannot unwrap (non-fatal).
     #[error("link type {0} is not supported")]
     UnsupportedLinkType(u32),
-    /// A frame that does not carry IPv4 (non-fatal).
-    #[error("not IPv4 (ethertype/protocol {0:#06x})")]
-    NotIpv4(u32),
-    /// An IPv4 packet that is not UDP (non-fatal).
-    #[error("IPv4 protocol {0} is not UDP")]
+    /// A frame that carries neither IPv4 nor IPv6 (non-fatal).
+    #[error("not IP (ethertype/protocol/version {0:#06x})")]
+    NotIp(u32),
+    /// An IP packet that is not UDP (non-fatal).
+    #[error("IP protocol {0} is not UDP")]
     NotUdp(u8),
-    /// An IPv4 fragment; reassembly is not supported (non-fatal).
-    #[error("IPv4 fragment (offset {offset_octets}, more fragments {more})")]
-    Ipv4Fragment { offset_octets: u32, more: bool },
+    /// An IP fragment given to [`udp_from_frame`], which sees one frame only (non-fatal;
+    /// [`UdpDatagrams`] reassembles).
+    #[error("IP fragment (offset {offset_octets}, more fragments {more})")]
+    Fragment { offset_octets: u32, more: bool },
+    /// An IP datagram whose fragments never all arrived, or contradict each other: its
+    /// fragments are dropped (non-fatal).
+    #[error("IP datagram dropped ({why}): {fragments} fragments, {octets} octets received")]
+    IncompleteDatagram {
+        fragments: u32,
+        octets: u64,
+        why: &'static str,
+    },
     /// A frame cut or malformed inside a header (non-fatal).
     #[error("malformed packet: {0}")]
     MalformedPacket(&'static str),
@@ -140,7 +168,7 @@ impl<R: Read> CaptureReader<R> {
 
     /// Adapts the reader to yield UDP datagrams.
     pub fn udp(self) -> UdpDatagrams<Self> {
-        UdpDatagrams { source: self }
+        UdpDatagrams::new(self)
     }
 }
 
@@ -174,17 +202,26 @@ pub fn read_udp_datagrams(
     Ok(open_capture(path)?.udp())
 }
 
-/// Turns frames into UDP datagrams; frames that are not IPv4/UDP come out as non-fatal
-/// errors.
+/// Turns frames into UDP datagrams (IPv4 or IPv6, fragments reassembled); frames that are
+/// not IP/UDP and datagrams that never completed come out as non-fatal errors.
 #[derive(Debug)]
 pub struct UdpDatagrams<S> {
     source: S,
+    reassembler: Reassembler,
+    /// Errors (given-up datagrams) to hand out before the next packet.
+    queued: VecDeque<CaptureError>,
+    ended: bool,
 }
 
 impl<S: PacketSource> UdpDatagrams<S> {
     /// Wraps any frame source.
     pub fn new(source: S) -> Self {
-        UdpDatagrams { source }
+        UdpDatagrams {
+            source,
+            reassembler: Reassembler::new(),
+            queued: VecDeque::new(),
+            ended: false,
+        }
     }
 }
 
@@ -192,18 +229,57 @@ impl<S: PacketSource> Iterator for UdpDatagrams<S> {
     type Item = Result<UdpDatagram, CaptureError>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        let packet = match self.source.next_packet()? {
-            Ok(p) => p,
-            Err(e) => return Some(Err(e)),
-        };
-        Some(
-            udp_from_frame(packet.link_type, &packet.data).map(|u| UdpDatagram {
+        loop {
+            if let Some(e) = self.queued.pop_front() {
+                return Some(Err(e));
+            }
+            if self.ended {
+                return None;
+            }
+            let packet = match self.source.next_packet() {
+                Some(Ok(p)) => p,
+                Some(Err(e)) => return Some(Err(e)),
+                None => {
+                    self.ended = true;
+                    self.queued.extend(self.reassembler.finish());
+                    continue;
+                }
+            };
+            self.queued.extend(self.reassembler.tick(packet.t_ns));
+            let datagram = |u: UdpView<'_>| UdpDatagram {
                 t_ns: packet.t_ns,
                 src: u.src,
                 dst: u.dst,
                 payload: u.payload.to_vec(),
-            }),
-        )
+            };
+            let fragment = match ip_from_frame(packet.link_type, &packet.data) {
+                Ok(IpView::Udp(u)) => return Some(Ok(datagram(u))),
+                Ok(IpView::Fragment(f)) => f,
+                Err(e) => return Some(Err(e)),
+            };
+            let (whole, given_up) = self.reassembler.push(packet.t_ns, &fragment);
+            self.queued.extend(given_up);
+            let Some(whole) = whole else { continue };
+            let k = whole.key;
+            // The datagram is delivered at its last fragment's capture time, as a host's
+            // stack would.
+            let view = if k.src.is_ipv6() {
+                net::ipv6_payload(k.src, k.dst, k.protocol, &whole.payload)
+            } else if k.protocol == 17 {
+                net::udp(k.src, k.dst, &whole.payload).map(IpView::Udp)
+            } else {
+                Err(CaptureError::NotUdp(k.protocol))
+            };
+            match view {
+                Ok(IpView::Udp(u)) => return Some(Ok(datagram(u))),
+                Ok(IpView::Fragment(_)) => {
+                    return Some(Err(CaptureError::MalformedPacket(
+                        "fragment inside a reassembled datagram",
+                    )))
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
     }
 }
 

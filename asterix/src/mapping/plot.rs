@@ -10,6 +10,8 @@
 //! | I048/090 flight level | `flight_level_qfl` + `FLIGHT_LEVEL_VALID` when V and G are clear and the level is credible (−15 FL to FL 1500) |
 //! | I048/220 aircraft address | `mode_s_address` + `MODE_S_VALID` |
 //! | I048/161 track number | `track_number` + `TRACK_NUMBER_VALID` |
+//! | I048/240 aircraft identification | `callsign` (ASCII) + `CALLSIGN_VALID`, when every character is in the ICAO set |
+//! | I048/010 SAC/SIC (again) | `data_source` (SAC × 256 + SIC) + `DATA_SOURCE_VALID` |
 //!
 //! Everything else in the record is not part of the wire contract and is ignored. What the
 //! wire has and CAT048 has not (the simulator's truth id, a correction applied at the
@@ -18,8 +20,8 @@
 
 use super::{time_of_day_from_utc_ns, MappingError};
 use crate::cat048::{FlightLevel, Mode3A, ReportDescriptor};
-use crate::{Cat048Record, MeasuredPolar, SacSic, TimeOfDayResolver};
-use boresight_wire::plot::{MAX_FLIGHT_LEVEL_QFL, MIN_FLIGHT_LEVEL_QFL};
+use crate::{Callsign, Cat048Record, MeasuredPolar, SacSic, TimeOfDayResolver};
+use boresight_wire::plot::{is_valid_callsign, MAX_FLIGHT_LEVEL_QFL, MIN_FLIGHT_LEVEL_QFL};
 use boresight_wire::{Plot, PlotFlags, RadarId, RadarSet};
 
 /// The checks that do not need the time, and the time of day to resolve.
@@ -91,6 +93,16 @@ fn build(
         radar_id,
         ..Plot::default()
     };
+    if let Some(d) = rec.data_source {
+        plot.data_source = u16::from(d.sac) << 8 | u16::from(d.sic);
+        plot.flags |= PlotFlags::DATA_SOURCE_VALID;
+    }
+    // A callsign with a code outside the ICAO set (damaged or a foreign encoder) is dropped;
+    // the plot keeps everything else.
+    if let Some(c) = rec.aircraft_id.and_then(|c| callsign_ascii(&c)) {
+        plot.callsign = c;
+        plot.flags |= PlotFlags::CALLSIGN_VALID;
+    }
     if let Some(d) = &rec.report_descriptor {
         plot.flags |= match d.typ {
             1 => PlotFlags::PSR,
@@ -125,6 +137,22 @@ fn build(
     Ok(plot)
 }
 
+/// The 6-bit ICAO characters as ASCII, if every one is in the set (A–Z, 0–9, space).
+pub(crate) fn callsign_ascii(c: &Callsign) -> Option<[u8; 8]> {
+    let text = c.text();
+    let bytes: [u8; 8] = text.as_bytes().try_into().ok()?;
+    is_valid_callsign(&bytes).then_some(bytes)
+}
+
+/// ASCII (as [`Plot::callsign`] and [`boresight_wire::Target::callsign`] hold it) as 6-bit
+/// ICAO characters; `None` for a character outside the set.
+pub(crate) fn callsign_icao(ascii: &[u8; 8]) -> Option<Callsign> {
+    if !is_valid_callsign(ascii) {
+        return None;
+    }
+    Callsign::from_text(std::str::from_utf8(ascii).ok()?).ok()
+}
+
 fn not_representable(what: &'static str, value: f64, valid: &'static str) -> MappingError {
     MappingError::NotRepresentable { what, value, valid }
 }
@@ -136,11 +164,12 @@ fn not_representable(what: &'static str, value: f64, valid: &'static str) -> Map
 /// Items: I048/010, I048/140, I048/020 (TYP 1 PSR, 2 SSR, 3 SSR + PSR, 5 or 7 when a Mode S
 /// address is known; SIM set for simulated plots; absent when the plot claims neither PSR
 /// nor SSR, so the round trip keeps that), I048/040, I048/070 (V, G, L clear), I048/090 (V,
-/// G clear) and I048/220 / I048/161 when the plot has them.
+/// G clear) and I048/220 / I048/161 / I048/240 when the plot has them. I048/010 is `sac`/`sic`
+/// (not the plot's `data_source`: the caller sends as its radar).
 ///
 /// Errors: a slant range outside [0, 256 NM), a non-finite azimuth, a flight level outside
 /// the 14 bits of I048/090, a Mode 3/A code above 7777 octal, a Mode S address above 24 bits,
-/// a track number above 12 bits.
+/// a track number above 12 bits, a callsign outside A–Z, 0–9 and space.
 pub fn cat048_from_plot(plot: &Plot, sac: u8, sic: u8) -> Result<Cat048Record, MappingError> {
     let polar = MeasuredPolar::from_si(plot.slant_range_m, plot.azimuth_rad).ok_or_else(|| {
         if plot.azimuth_rad.is_finite() {
@@ -217,6 +246,13 @@ pub fn cat048_from_plot(plot: &Plot, sac: u8, sic: u8) -> Result<Cat048Record, M
             ));
         }
         rec.track_number = Some(plot.track_number);
+    }
+    if plot.has(PlotFlags::CALLSIGN_VALID) {
+        rec.aircraft_id = Some(callsign_icao(&plot.callsign).ok_or(not_representable(
+            "callsign",
+            0.0,
+            "A-Z, 0-9 and space",
+        ))?);
     }
     Ok(rec)
 }

@@ -12,6 +12,16 @@
 //! | `altitude_m` back to flight level | I062/136 measured flight level (1/4 FL), when known and credible |
 //! | `mode_s_address` | I062/380 subfield ADR, when known |
 //! | `mode_3a` (newest plot's code) | I062/060 Mode 3/A, when known |
+//! | `callsign` | I062/245 target identification, STI 0 (downlinked), when known |
+//! | `started_utc_ns`, `last_psr_utc_ns`, `last_ssr_utc_ns`, `last_mode_s_utc_ns` | I062/290 TRK, PSR, SSR, MDS ages (time of track − time, 1/4 s, at most 63.75 s), each when known |
+//! | `measured_*` (the newest plot as the radar reported it) | I062/340 SID, POS, MDC, MDA, TYP (below) |
+//!
+//! I062/340 measured information is the newest plot's: SID its SAC/SIC as received, POS its
+//! slant range and azimuth before any correction (1/256 NM, 360/2¹⁶ °; left out beyond
+//! 256 NM), MDC its flight level (V = 0, G = 0), MDA its Mode 3/A code (V, G, L = 0), TYP its
+//! detection type (1 PSR, 2 SSR, 3 SSR + PSR, 5 Mode S roll-call, 7 roll-call + PSR; left out
+//! when unknown) with SIM for simulated plots. HEIGHT is never sent (no 3-D radar feeds
+//! boresight). Each subfield only when the plot had it; the item only when one is there.
 //!
 //! I062/080 track status: CNF (tentative) set for [`TargetStatus::Tentative`], clear for
 //! confirmed and deleted; a [`TargetStatus::Deleted`] update also sets TSE (last message for
@@ -22,11 +32,14 @@
 //!
 //! I062/060 Mode 3/A carries the track's newest plot's code (V = 0, G = 0, CH = 0).
 
+use super::plot::callsign_icao;
 use super::MappingError;
 use crate::cat062::{
-    AircraftDerivedData, TrackMode3A, TrackPosition, TrackStatus, TrackVelocity, WgsPosition,
+    AircraftDerivedData, MeasuredInformation, MeasuredMode3A, MeasuredModeC, MeasuredReportType,
+    TargetIdentification, TrackMode3A, TrackPosition, TrackStatus, TrackVelocity, UpdateAges,
+    WgsPosition,
 };
-use crate::{Cat062Record, SacSic, TimeOfDay, FT_M};
+use crate::{Cat062Record, MeasuredPolar, SacSic, TimeOfDay, FT_M};
 use boresight_geo::{PlaneXy, Stereographic};
 use boresight_wire::{Target, TargetStatus};
 
@@ -128,6 +141,81 @@ pub fn cat062_from_target(
             ch: false,
             code,
         }),
+        target_id: target_callsign(target),
+        update_ages: update_ages(target),
+        measured_information: measured_information(target),
         ..Cat062Record::default()
     })
+}
+
+/// I062/245 from the target's callsign (STI 0: downlinked by the transponder, I048/240).
+fn target_callsign(target: &Target) -> Option<TargetIdentification> {
+    (target.callsign != [0; 8])
+        .then(|| callsign_icao(&target.callsign))
+        .flatten()
+        .map(|callsign| TargetIdentification { sti: 0, callsign })
+}
+
+/// I062/290: each age from the time of track (`time_utc_ns`), when the time is known.
+fn update_ages(target: &Target) -> Option<UpdateAges> {
+    let age = |t_utc_ns: i64| {
+        (t_utc_ns != 0)
+            .then(|| {
+                // A plot newer than the state (never, but input is input) is age 0.
+                let age_ns = target.time_utc_ns.saturating_sub(t_utc_ns).max(0);
+                UpdateAges::age8(age_ns as f64 * 1e-9)
+            })
+            .flatten()
+    };
+    let ages = UpdateAges {
+        trk: age(target.started_utc_ns),
+        psr: age(target.last_psr_utc_ns),
+        ssr: age(target.last_ssr_utc_ns),
+        mds: age(target.last_mode_s_utc_ns),
+        ..UpdateAges::default()
+    };
+    (ages != UpdateAges::default()).then_some(ages)
+}
+
+/// I062/340 from the newest plot's report (see the module documentation).
+fn measured_information(target: &Target) -> Option<MeasuredInformation> {
+    let f = target.measured_flags;
+    let sid = (f & Target::MEASURED_DATA_SOURCE != 0).then(|| {
+        let [sac, sic] = target.measured_data_source.to_be_bytes();
+        SacSic::new(sac, sic)
+    });
+    let pos = (f & Target::MEASURED_POSITION != 0)
+        .then(|| MeasuredPolar::from_si(target.measured_slant_range_m, target.measured_azimuth_rad))
+        .flatten();
+    let mdc = (f & Target::MEASURED_FLIGHT_LEVEL != 0
+        && (-8192..=8191).contains(&target.measured_flight_level_qfl))
+    .then_some(MeasuredModeC {
+        v: false,
+        g: false,
+        quarter_fl: target.measured_flight_level_qfl,
+    });
+    let mda = (target.measured_mode_3a & Target::MODE_3A_PRESENT != 0).then_some(MeasuredMode3A {
+        v: false,
+        g: false,
+        l: false,
+        code: target.measured_mode_3a & 0x0FFF,
+    });
+    let typ = match f & Target::MEASURED_TYP_MASK {
+        0 => None,
+        typ => Some(MeasuredReportType {
+            typ,
+            sim: f & Target::MEASURED_SIMULATED != 0,
+            rab: false,
+            tst: false,
+        }),
+    };
+    let m = MeasuredInformation {
+        sid,
+        pos,
+        height: None,
+        mdc,
+        mda,
+        typ,
+    };
+    (m != MeasuredInformation::default()).then_some(m)
 }

@@ -11,9 +11,10 @@ use boresight_asterix::cat048::{
     PolarVelocity, ReportDescriptor, TrackStatus,
 };
 use boresight_asterix::cat062::{
-    AirSpeed, AircraftDerivedData, BarometricAltitude, FinalSelectedAltitude, SelectedAltitude,
-    TargetIdentification, TrackAngleRate, TrackMode3A, TrackPosition, TrackStatus as Status62,
-    TrackVelocity, WgsPosition,
+    AirSpeed, AircraftDerivedData, BarometricAltitude, FinalSelectedAltitude, MeasuredInformation,
+    MeasuredMode3A, MeasuredModeC, MeasuredReportType, SelectedAltitude, TargetIdentification,
+    TrackAngleRate, TrackMode3A, TrackPosition, TrackStatus as Status62, TrackVelocity, UpdateAges,
+    WgsPosition,
 };
 use boresight_asterix::{
     Block, Callsign, Cat034Record, Cat048Record, Cat062Record, MeasuredPolar, RawItem, RawSubfield,
@@ -278,14 +279,8 @@ pub fn cat034(r: &mut StdRng) -> Cat034Record {
 
 pub fn cat062(r: &mut StdRng) -> Cat062Record {
     let mut other = Vec::new();
-    let raw: [RawGen; 12] = [
+    let raw: [RawGen; 10] = [
         (8, |r| bytes(r, 2)),
-        (14, |r| {
-            compound(
-                r,
-                &[F(1), F(1), F(1), F(1), F(2), F(1), F(1), F(1), F(1), F(1)].map(Some),
-            )
-        }),
         (15, |r| bytes(r, 1)),
         (16, |r| compound(r, &[Some(F(1)); 31])),
         (21, |r| {
@@ -329,9 +324,6 @@ pub fn cat062(r: &mut StdRng) -> Cat062Record {
                 &[F(4), F(2), F(4), F(1), F(1), F(2), F(2), F(1)].map(Some),
             )
         }),
-        (28, |r| {
-            compound(r, &[F(2), F(4), F(2), F(2), F(2), F(1)].map(Some))
-        }),
     ];
     for (frn, f) in raw {
         if r.random_bool(0.5) {
@@ -374,6 +366,7 @@ pub fn cat062(r: &mut StdRng) -> Cat062Record {
             cnf: r.random(),
             extensions: parts(r, 6),
         }),
+        update_ages: some(r, update_ages),
         measured_flight_level: some(r, |r| r.random()),
         geometric_altitude: some(r, |r| r.random()),
         barometric_altitude: some(r, |r| BarometricAltitude {
@@ -381,6 +374,7 @@ pub fn cat062(r: &mut StdRng) -> Cat062Record {
             quarter_fl: signed(r, 15) as i16,
         }),
         rate_of_climb: some(r, |r| r.random()),
+        measured_information: some(r, measured_information),
         reserved_expansion: some(r, |r| {
             let n = r.random_range(0..12);
             bytes(r, n)
@@ -390,6 +384,61 @@ pub fn cat062(r: &mut StdRng) -> Cat062Record {
             bytes(r, n)
         }),
         other,
+    }
+}
+
+/// I062/290 with a random non-empty subset of its ten ages.
+fn update_ages(r: &mut StdRng) -> UpdateAges {
+    loop {
+        let a = UpdateAges {
+            trk: some(r, |r| r.random()),
+            psr: some(r, |r| r.random()),
+            ssr: some(r, |r| r.random()),
+            mds: some(r, |r| r.random()),
+            ads: some(r, |r| r.random()),
+            es: some(r, |r| r.random()),
+            vdl: some(r, |r| r.random()),
+            uat: some(r, |r| r.random()),
+            lop: some(r, |r| r.random()),
+            mlt: some(r, |r| r.random()),
+        };
+        if a != UpdateAges::default() {
+            return a;
+        }
+    }
+}
+
+/// I062/340 with a random non-empty subset of its six subfields.
+fn measured_information(r: &mut StdRng) -> MeasuredInformation {
+    loop {
+        let m = MeasuredInformation {
+            sid: some(r, sac_sic),
+            pos: some(r, |r| MeasuredPolar {
+                rho: r.random(),
+                theta: r.random(),
+            }),
+            height: some(r, |r| r.random()),
+            mdc: some(r, |r| MeasuredModeC {
+                v: r.random(),
+                g: r.random(),
+                quarter_fl: signed(r, 14) as i16,
+            }),
+            mda: some(r, |r| MeasuredMode3A {
+                v: r.random(),
+                g: r.random(),
+                l: r.random(),
+                code: bits(r, 12) as u16,
+            }),
+            typ: some(r, |r| MeasuredReportType {
+                typ: bits(r, 3) as u8,
+                sim: r.random(),
+                rab: r.random(),
+                tst: r.random(),
+            }),
+        };
+        if m != MeasuredInformation::default() {
+            return m;
+        }
     }
 }
 

@@ -5,6 +5,7 @@
 
 pub mod gen;
 
+use boresight_asterix::cat062::UpdateAges;
 use boresight_asterix::{Block, Cat034Record, Cat048Record, Cat062Record, RawItem};
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -248,7 +249,6 @@ const NAMES_048: &[(u8, &str)] = &[
 
 const NAMES_062: &[(u8, &str)] = &[
     (8, "210"),
-    (14, "290"),
     (15, "200"),
     (16, "295"),
     (21, "390"),
@@ -258,7 +258,6 @@ const NAMES_062: &[(u8, &str)] = &[
     (25, "120"),
     (26, "510"),
     (27, "500"),
-    (28, "340"),
 ];
 
 const I380_NAMES: [&str; 28] = [
@@ -715,6 +714,69 @@ pub fn flat_062(r: &Cat062Record) -> Flat {
             if let Some(v) = v {
                 f.n(format!("080.{k}"), v);
             }
+        }
+    }
+    if let Some(a) = &r.update_ages {
+        f.item("290");
+        let eight = [
+            ("TRK", a.trk),
+            ("PSR", a.psr),
+            ("SSR", a.ssr),
+            ("MDS", a.mds),
+            ("ES", a.es),
+            ("VDL", a.vdl),
+            ("UAT", a.uat),
+            ("LOP", a.lop),
+            ("MLT", a.mlt),
+        ];
+        for (k, v) in eight {
+            if let Some(v) = v {
+                f.n(format!("290.{k}"), v);
+                f.q(format!("290.{k}"), UpdateAges::seconds(v));
+            }
+        }
+        if let Some(v) = a.ads {
+            f.n("290.ADS", v);
+            f.q("290.ADS", f64::from(v) * UpdateAges::LSB_S);
+        }
+    }
+    if let Some(m) = &r.measured_information {
+        f.item("340");
+        if let Some(s) = m.sid {
+            f.n("340.SID.SAC", s.sac);
+            f.n("340.SID.SIC", s.sic);
+        }
+        if let Some(p) = m.pos {
+            f.n("340.POS.RHO", p.rho);
+            f.n("340.POS.THETA", p.theta);
+            f.q("340.POS.RHO", p.rho_m());
+            f.q("340.POS.THETA", p.theta_rad());
+        }
+        if let Some(h) = m.height {
+            f.n("340.HEIGHT", h as u16);
+            f.q("340.HEIGHT", f64::from(h) * 25.0 * boresight_asterix::FT_M);
+        }
+        if let Some(c) = m.mdc {
+            f.b("340.MDC.V", c.v);
+            f.b("340.MDC.G", c.g);
+            f.n("340.MDC.LMC", (c.quarter_fl as u16) & 0x3FFF);
+            f.q(
+                "340.MDC.LMC",
+                f64::from(c.quarter_fl) * 25.0 * boresight_asterix::FT_M,
+            );
+        }
+        if let Some(a) = m.mda {
+            f.b("340.MDA.V", a.v);
+            f.b("340.MDA.G", a.g);
+            f.b("340.MDA.L", a.l);
+            f.n("340.MDA.MODE3A", a.code);
+            f.t("340.MDA.MODE3A", boresight_asterix::octal_code(a.code));
+        }
+        if let Some(t) = m.typ {
+            f.n("340.TYP.TYP", t.typ);
+            f.b("340.TYP.SIM", t.sim);
+            f.b("340.TYP.RAB", t.rab);
+            f.b("340.TYP.TST", t.tst);
         }
     }
     if let Some(v) = r.measured_flight_level {

@@ -1,7 +1,14 @@
 //! CAT062 out: the fused targets as ASTERIX CAT062 system tracks (position in WGS-84 and
-//! in the system plane, velocity, track number, status, flight level), to UDP (unicast or
-//! multicast) or appended to a file of concatenated blocks, the way fusion systems hand
-//! their tracks on.
+//! in the system plane, velocity, track number, status, measured flight level, Mode 3/A,
+//! target identification, Mode S address, update ages, measured information; see
+//! `boresight_asterix::mapping::cat062_from_target`), to UDP (unicast or multicast) or
+//! appended to a file of concatenated blocks, the way fusion systems hand their tracks on.
+//!
+//! Back-pressure: a network receiver (UDP, or a pipe / FIFO / socket named by `file:`) may
+//! be slow or gone, and fusion must not wait for it, so a full queue drops (counted). A
+//! `file:` that is a regular file is a recording: it must hold every update, in order, the
+//! same on every run, and a disk is never "gone" the way a receiver is, so the fusion
+//! thread waits for the queue instead of dropping (the waits are counted).
 
 use boresight_asterix::mapping::{cat062_from_target, time_of_day_from_utc_ns};
 use boresight_geo::{Geodetic, Stereographic};
@@ -26,8 +33,12 @@ enum Sink {
         socket: UdpSocket,
         dest: SocketAddrV4,
     },
-    /// Unbuffered: a failed write is the failure of the block it carried.
-    File(std::fs::File),
+    /// Unbuffered: a failed write is the failure of the block it carried. `recording`: a
+    /// regular file (not a FIFO, socket or device).
+    File {
+        file: std::fs::File,
+        recording: bool,
+    },
 }
 
 /// Counters of the CAT062 output.
@@ -78,7 +89,8 @@ impl Cat062Output {
                 .append(true)
                 .open(PathBuf::from(path))
                 .map_err(io("opening"))?;
-            Sink::File(file)
+            let recording = file.metadata().map_err(io("inspecting"))?.is_file();
+            Sink::File { file, recording }
         } else if let Some(rest) = destination.strip_prefix("udp://") {
             let (addr, query) = rest.split_once('?').unwrap_or((rest, ""));
             let dest: SocketAddrV4 = addr.parse().map_err(|_| bad())?;
@@ -178,7 +190,7 @@ impl Cat062Output {
         };
         let sent = match &mut self.sink {
             Sink::Udp { socket, dest } => socket.send_to(block, *dest).map(|_| ()),
-            Sink::File(f) => f.write_all(block),
+            Sink::File { file, .. } => file.write_all(block),
         };
         let pending = std::mem::take(&mut self.pending);
         let bytes = block.len() as u64;
@@ -197,10 +209,22 @@ impl Cat062Output {
         }
     }
 
+    /// The output is a recording (a regular file): it must not drop updates (see the
+    /// module documentation).
+    pub fn is_recording(&self) -> bool {
+        matches!(
+            self.sink,
+            Sink::File {
+                recording: true,
+                ..
+            }
+        )
+    }
+
     /// Flushes a file sink to disk.
     pub fn finish(&mut self) -> Result<(), Cat062Error> {
-        if let Sink::File(f) = &mut self.sink {
-            f.flush().map_err(|e| Cat062Error::Io {
+        if let Sink::File { file, .. } = &mut self.sink {
+            file.flush().map_err(|e| Cat062Error::Io {
                 what: "flushing".into(),
                 cause: e.to_string(),
             })?;
@@ -210,7 +234,8 @@ impl Cat062Output {
 }
 
 /// Batches the fusion thread may have queued for the CAT062 thread before it drops the
-/// newest (a slow or stuck receiver): ~2 s of updates at 1000 updates/s in 8-target batches.
+/// newest (a slow or stuck receiver) or, for a recording, waits: ~2 s of updates at 1000
+/// updates/s in 8-target batches.
 pub const CAT062_QUEUE_BATCHES: usize = 256;
 
 /// What the CAT062 thread and its queue counted: sends that failed and batches the queue
@@ -223,6 +248,12 @@ pub struct Cat062Losses {
     /// was full (the receiver or the disk is slower than fusion).
     pub queue_full_targets: u64,
     pub queue_full_batches: u64,
+    /// A recording (regular file) does not drop: the batches for which the fusion thread
+    /// found the queue full and waited, and how long it waited in all, ns.
+    #[serde(default)]
+    pub queue_full_waits: u64,
+    #[serde(default)]
+    pub queue_wait_ns: u64,
 }
 
 /// At most one log line per second per kind of trouble, with the count since the last one.
@@ -257,11 +288,15 @@ impl RateLimitedLog {
 
 type Shared = std::sync::Arc<std::sync::Mutex<(Cat062Stats, Cat062Losses)>>;
 
-/// The CAT062 output on its own thread behind a bounded queue: [`Cat062Thread::submit`]
-/// never blocks the fusion thread. A full queue drops the batch (counted), a failed send
-/// loses its block (counted); both are logged at most once a second and fusion goes on.
+/// The CAT062 output on its own thread behind a bounded queue. To a receiver,
+/// [`Cat062Thread::submit`] never blocks the fusion thread: a full queue drops the batch
+/// (counted). To a recording (a regular file) a full queue makes it wait (counted): the file
+/// holds every update. A failed send loses its block (counted); drops, waits and failures are
+/// logged at most once a second and fusion goes on.
 pub struct Cat062Thread {
     tx: Option<crossbeam::channel::Sender<Vec<Target>>>,
+    /// Wait instead of dropping (the output is a recording).
+    blocking: bool,
     handle: Option<std::thread::JoinHandle<()>>,
     shared: Shared,
     full_log: RateLimitedLog,
@@ -270,6 +305,7 @@ pub struct Cat062Thread {
 impl Cat062Thread {
     /// Starts the thread around an opened output, with a queue of `capacity` batches.
     pub fn start(mut output: Cat062Output, capacity: usize) -> Result<Self, Cat062Error> {
+        let blocking = output.is_recording();
         let (tx, rx) = crossbeam::channel::bounded::<Vec<Target>>(capacity.max(1));
         let shared: Shared = Default::default();
         let theirs = shared.clone();
@@ -306,28 +342,58 @@ impl Cat062Thread {
             })?;
         Ok(Self {
             tx: Some(tx),
+            blocking,
             handle: Some(handle),
             shared,
             full_log: RateLimitedLog::new(),
         })
     }
 
-    /// Queues a batch of target updates for sending; never blocks.
+    /// Queues a batch of target updates for sending; never blocks, except for a recording
+    /// whose queue is full (it waits until the writer took a batch).
     pub fn submit(&mut self, targets: &[Target]) {
         if targets.is_empty() {
             return;
         }
-        let Some(tx) = &self.tx else { return };
-        if let Err(e) = tx.try_send(targets.to_vec()) {
-            let n = e.into_inner().len() as u64;
-            if let Ok(mut s) = self.shared.lock() {
-                s.1.queue_full_batches += 1;
-                s.1.queue_full_targets += n;
+        let Some(tx) = self.tx.as_ref() else { return };
+        let tried = tx.try_send(targets.to_vec());
+        if let Err(e) = tried {
+            let batch = match e {
+                crossbeam::channel::TrySendError::Full(b) => b,
+                // The writer thread is gone (it ended early): nothing will take the batch.
+                crossbeam::channel::TrySendError::Disconnected(b) => {
+                    self.count_dropped(b.len() as u64);
+                    return;
+                }
+            };
+            if self.blocking {
+                let waited = std::time::Instant::now();
+                let sent = match self.tx.as_ref() {
+                    Some(tx) => tx.send(batch),
+                    None => Err(crossbeam::channel::SendError(batch)),
+                };
+                let wait_ns = waited.elapsed().as_nanos() as u64;
+                if let Ok(mut s) = self.shared.lock() {
+                    s.1.queue_full_waits += 1;
+                    s.1.queue_wait_ns += wait_ns;
+                }
+                if let Err(e) = sent {
+                    self.count_dropped(e.into_inner().len() as u64);
+                }
+                return;
             }
-            self.full_log.event(|k| {
-                tracing::warn!(target: "boresight::cat062", "CAT062 queue full: {k} batches dropped since the last report (the receiver is slower than fusion); fusion goes on")
-            });
+            self.count_dropped(batch.len() as u64);
         }
+    }
+
+    fn count_dropped(&mut self, n: u64) {
+        if let Ok(mut s) = self.shared.lock() {
+            s.1.queue_full_batches += 1;
+            s.1.queue_full_targets += n;
+        }
+        self.full_log.event(|k| {
+            tracing::warn!(target: "boresight::cat062", "CAT062 queue full: {k} batches dropped since the last report (the receiver is slower than fusion); fusion goes on")
+        });
     }
 
     /// What was sent and lost so far.
@@ -459,5 +525,210 @@ mod tests {
         let (_, losses) = thread.finish();
         assert!(losses.queue_full_batches > 0);
         let _ = std::fs::remove_file(&path);
+    }
+
+    /// A recording (a regular file) behind a queue of one batch: the fusion thread waits
+    /// instead of dropping, and the file holds every update in the order submitted,
+    /// byte-identical from one run to the next.
+    #[test]
+    fn a_recording_waits_instead_of_dropping_and_holds_every_update() {
+        let run = |name: &str| {
+            let path =
+                std::env::temp_dir().join(format!("boresight-{name}-{}.ast", std::process::id()));
+            let _ = std::fs::remove_file(&path);
+            let out = Cat062Output::open(&format!("file:{}", path.display()), 0, 100, origin())
+                .expect("open recording");
+            assert!(out.is_recording());
+            let mut thread = Cat062Thread::start(out, 1).expect("thread");
+            for b in 0..2000u64 {
+                let batch: Vec<Target> = (0..8).map(|i| target(b * 8 + i)).collect();
+                thread.submit(&batch);
+            }
+            let (stats, losses) = thread.finish();
+            let bytes = std::fs::read(&path).expect("read recording");
+            let _ = std::fs::remove_file(&path);
+            (bytes, stats, losses)
+        };
+        let (bytes, stats, losses) = run("cat062-rec-a");
+        assert_eq!(
+            (
+                losses.queue_full_batches,
+                losses.queue_full_targets,
+                losses.send_errors
+            ),
+            (0, 0, 0),
+            "{losses:?}"
+        );
+        assert_eq!(
+            (stats.records, stats.records_lost),
+            (16_000, 0),
+            "{stats:?}"
+        );
+        let mut numbers = Vec::new();
+        for block in boresight_asterix::split_blocks(&bytes) {
+            match block.expect("block").decode().expect("decodes") {
+                boresight_asterix::Block::Cat062(records) => {
+                    numbers.extend(records.iter().map(|r| r.track_number.expect("040")))
+                }
+                other => panic!("not CAT062: {other:?}"),
+            }
+        }
+        let want: Vec<u16> = (0..16_000u64).map(|i| ((i + 1) % 65_536) as u16).collect();
+        assert_eq!(numbers, want, "every update, in order");
+        let (again, ..) = run("cat062-rec-b");
+        assert_eq!(again, bytes, "the same recording on every run");
+    }
+
+    /// A FIFO named by `file:` is a receiver, not a recording: it keeps the drop semantics.
+    #[test]
+    fn a_fifo_is_a_receiver_not_a_recording() {
+        let path = fifo("cat062-kind");
+        let reader_path = path.clone();
+        let reader = std::thread::spawn(move || {
+            use std::io::Read;
+            let mut f = std::fs::File::open(&reader_path).expect("open fifo for reading");
+            let mut sink = Vec::new();
+            let _ = f.read_to_end(&mut sink);
+        });
+        let out = Cat062Output::open(&format!("file:{}", path.display()), 0, 100, origin())
+            .expect("open fifo for writing");
+        assert!(!out.is_recording());
+        drop(out);
+        reader.join().expect("reader");
+        let _ = std::fs::remove_file(&path);
+    }
+
+    /// End to end through the tracker: plots of two radars (one SSR + Mode S with a
+    /// callsign, one PSR only), each with its SAC/SIC as received, make a target whose
+    /// CAT062 record carries I062/245 (the callsign), I062/290 (track, PSR, SSR, Mode S
+    /// ages) and I062/340 (the newest plot's SAC/SIC, position as measured, Mode C, Mode
+    /// 3/A, TYP), and I062/080 MON says two radars contributed.
+    #[test]
+    fn the_tracker_fills_identification_ages_and_measured_information() {
+        use boresight_asterix::mapping::cat062_from_target;
+        use boresight_geo::LocalFrame;
+        use boresight_wire::{Plot, PlotFlags, RadarSite};
+        let site = |id: u16, lat: f64, lon: f64| RadarSite {
+            id,
+            name: format!("R{id}"),
+            lat_deg: lat,
+            lon_deg: lon,
+            alt_m: 300.0,
+            sigma_range_m: 30.0,
+            sigma_azimuth_rad: 0.001,
+            scan_period_s: 4.0,
+            max_range_m: 400_000.0,
+        };
+        let sites = vec![site(1, 48.0, 10.5), site(2, 48.0, 11.5)];
+        let origin = origin();
+        let mut tracker = crate::Tracker::new(
+            sites.clone(),
+            origin,
+            crate::TrackerConfig::corrected_tight_gate(),
+        )
+        .expect("tracker");
+        let table = crate::CorrectionTable::new(boresight_wire::RadarSet::new([1, 2]));
+        let t0 = 1_781_000_000_000_000_000i64;
+        let fl_qfl = 1400i16;
+        let mut targets = Vec::new();
+        let mut newest = Plot::default();
+        let mut seq = [0u64; 2];
+        for k in 0..24i64 {
+            // Radar 1 at t0 + 4k s, radar 2 two seconds later; 200 m/s east at FL 350.
+            for (r, s) in sites.iter().enumerate() {
+                let t = t0 + k * 4_000_000_000 + r as i64 * 2_000_000_000;
+                let east_m = -20_000.0 + 200.0 * (t - t0) as f64 * 1e-9;
+                let frame = LocalFrame::new(Geodetic::from_degrees(48.2, 11.0, 0.0));
+                let at = frame.ecef_from_enu(&boresight_geo::Enu {
+                    east_m,
+                    north_m: 0.0,
+                    up_m: f64::from(fl_qfl) * 25.0 * 0.3048,
+                });
+                let radar = LocalFrame::new(Geodetic::from_degrees(s.lat_deg, s.lon_deg, s.alt_m));
+                let polar = radar.polar_of(&at);
+                seq[r] += 1;
+                let mut p = Plot {
+                    measured_utc_ns: t,
+                    sequence: seq[r],
+                    slant_range_m: polar.slant_range_m,
+                    azimuth_rad: polar.azimuth.radians(),
+                    radar_id: s.id,
+                    flight_level_qfl: fl_qfl,
+                    data_source: 25 << 8 | s.id,
+                    flags: PlotFlags::FLIGHT_LEVEL_VALID | PlotFlags::DATA_SOURCE_VALID,
+                    ..Plot::default()
+                };
+                if s.id == 1 {
+                    p.flags |= PlotFlags::SSR
+                        | PlotFlags::MODE_S_VALID
+                        | PlotFlags::MODE_3A_VALID
+                        | PlotFlags::CALLSIGN_VALID;
+                    p.mode_s_address = 0x3C_6589;
+                    p.mode_3a = 0o1234;
+                    p.callsign = *b"DLH4AB  ";
+                } else {
+                    p.flags |= PlotFlags::PSR;
+                }
+                newest = p;
+                targets.extend(tracker.process_batch(&[p], &table));
+            }
+        }
+        let t = targets
+            .iter()
+            .rev()
+            .find(|t| t.newest_plot_sequence == newest.sequence && t.newest_plot_radar_id == 2)
+            .copied()
+            .expect("a target updated by the last plot");
+        assert_eq!(t.callsign_text(), Some("DLH4AB"));
+        assert_eq!(t.started_utc_ns, t0, "the first plot started the track");
+        assert_eq!(t.last_psr_utc_ns, newest.measured_utc_ns);
+        assert_eq!(t.last_ssr_utc_ns, newest.measured_utc_ns - 2_000_000_000);
+        assert_eq!(t.last_mode_s_utc_ns, t.last_ssr_utc_ns);
+        let plane = Stereographic::new(Geodetic::from_degrees(
+            origin.lat_deg,
+            origin.lon_deg,
+            origin.alt_m,
+        ));
+        let rec = cat062_from_target(
+            &t,
+            0,
+            100,
+            1,
+            &plane,
+            time_of_day_from_utc_ns(t.time_utc_ns),
+        )
+        .expect("maps");
+        let mut bytes = Vec::new();
+        rec.encode(&mut bytes).expect("encodes");
+        assert_eq!(
+            rec.target_id.map(|i| (i.sti, i.callsign.text())),
+            Some((0, "DLH4AB  ".to_string()))
+        );
+        let ages = rec.update_ages.expect("I062/290");
+        // 23 scans of 4 s plus 2 s: beyond what 8 bits carry, so TRK saturates at 63.75 s.
+        assert_eq!(ages.trk, Some(255));
+        assert_eq!((ages.psr, ages.ssr, ages.mds), (Some(0), Some(8), Some(8)));
+        let m = rec.measured_information.expect("I062/340");
+        assert_eq!(m.sid.map(|s| (s.sac, s.sic)), Some((25, 2)));
+        let pos = m.pos.expect("POS");
+        assert!((pos.rho_m() - newest.slant_range_m).abs() <= 1852.0 / 512.0 + 1e-9);
+        assert!(
+            (pos.theta_rad() - newest.azimuth_rad).abs()
+                <= std::f64::consts::TAU / 131_072.0 + 1e-12
+        );
+        assert_eq!(m.mdc.map(|c| c.quarter_fl), Some(fl_qfl));
+        assert_eq!(m.mda, None, "the newest plot (PSR only) had no Mode 3/A");
+        assert_eq!(m.typ.map(|t| t.typ), Some(1), "single PSR detection");
+        assert_eq!(
+            rec.track_status.as_ref().map(|s| s.mon),
+            Some(false),
+            "two radars"
+        );
+        assert_eq!(rec.mode_3a.map(|m| m.code), Some(0o1234));
+        assert_eq!(
+            rec.aircraft_derived.as_ref().and_then(|d| d.adr),
+            Some(0x3C_6589)
+        );
+        assert_eq!(rec.measured_flight_level, Some(fl_qfl));
     }
 }
