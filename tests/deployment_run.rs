@@ -92,6 +92,30 @@ fn a_live_deployment_sends_its_cat062_output() {
     assert!(records
         .iter()
         .all(|r| r.data_source == Some(boresight_asterix::SacSic::new(25, 100))));
+    // What the radars sent travels on: every record has the track's age (I062/290 TRK) and
+    // the newest plot as its radar measured it (I062/340), whose SID is one of the
+    // deployment's radars (SAC 0, SIC = id, as received in I048/010).
+    let sids: Vec<boresight_asterix::SacSic> = scenario
+        .radar_ids()
+        .iter()
+        .map(|&id| boresight_asterix::SacSic::new(0, id as u8))
+        .collect();
+    for r in &records {
+        let ages = r.update_ages.expect("I062/290");
+        assert!(ages.trk.is_some(), "{r:?}");
+        let m = r.measured_information.expect("I062/340");
+        assert!(m.sid.is_some_and(|s| sids.contains(&s)), "{r:?}");
+        assert!(m.pos.is_some() && m.typ.is_some(), "{r:?}");
+    }
+    // Tracks several radars saw (I062/080 MON clear), with secondary detections within
+    // their scan (SSR clear).
+    assert!(
+        records.iter().any(|r| r
+            .track_status
+            .as_ref()
+            .is_some_and(|s| !s.mon && s.ssr() == Some(false))),
+        "no multi-radar SSR track"
+    );
     assert_eq!(
         cat062["records"].as_u64(),
         Some(records.len() as u64),

@@ -529,7 +529,7 @@ static I380_SUBFIELDS: [Option<Format>; 28] = [
 /// bits each, read through the accessors (`None` when the part is absent).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
 pub struct TrackStatus {
-    /// Multisensor track (clear: monosensor).
+    /// Monosensor track (clear: multisensor).
     pub mon: bool,
     /// SPI present in the last report.
     pub spi: bool,

@@ -511,6 +511,7 @@ pub fn random_target(r: &mut impl Rng, id: u64) -> Target {
             0
         },
         status: status as u8,
+        recent_detections: r.random_range(0..8),
         ..Target::default()
     }
 }
@@ -573,6 +574,12 @@ fn targets_become_cat062_records_within_the_lsb() {
         assert_eq!(s.sim().unwrap_or(false), t.newest_plot_truth_id != 0);
         // MON: 1 = mono-sensor track.
         assert_eq!(s.mon, t.radar_mask.count_ones() <= 1);
+        // Which kinds of detection updated the track within its scan period: a clear bit.
+        let stale = |bit: u8| Some(t.recent_detections & bit == 0);
+        assert_eq!(s.psr(), stale(Target::RECENT_PSR));
+        assert_eq!(s.ssr(), stale(Target::RECENT_SSR));
+        assert_eq!(s.mds(), stale(Target::RECENT_MODE_S));
+        assert_eq!((s.ads(), s.cst()), (Some(true), Some(false)));
         assert_eq!(rec.mode_3a.map(|m| m.code), t.mode_3a_code());
         match rec.measured_flight_level {
             Some(q) => assert!((f64::from(q) * 25.0 * 0.3048 - t.altitude_m).abs() < 1e-6),

@@ -92,6 +92,7 @@ impl WithReport for Target {
                 0
             },
             measured_data_source: r.random(),
+            recent_detections: r.random_range(0..8),
             ..self
         }
     }
@@ -253,6 +254,16 @@ fn libasterix_and_proj_read_our_targets_and_plots_back() {
             let ext = |k: &str| rec["nodes"][k].as_u64().unwrap_or(0) == 1;
             assert_eq!(ext("080.TSE"), status == TargetStatus::Deleted);
             assert_eq!(ext("080.SIM"), tg.newest_plot_truth_id != 0);
+            // Which kinds of detection updated the track within its scan period (bit clear),
+            // ADS-B never.
+            for (k, bit) in [
+                ("080.PSR", Target::RECENT_PSR),
+                ("080.SSR", Target::RECENT_SSR),
+                ("080.MDS", Target::RECENT_MODE_S),
+            ] {
+                assert_eq!(n(rec, k) == 1, tg.recent_detections & bit == 0, "{k}");
+            }
+            assert_eq!((n(rec, "080.ADS"), n(rec, "080.CST")), (1, 0));
             assert!((q(rec, "136") * 100.0 * 0.3048 - tg.altitude_m).abs() < 1e-6);
             assert_eq!(n(rec, "380.ADR"), u64::from(tg.mode_s_address));
             assert_eq!(

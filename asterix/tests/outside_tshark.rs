@@ -255,6 +255,7 @@ fn targets_v3() -> Vec<Target> {
                     Target::MODE_3A_PRESENT | ((i as u16 * 0o321) & 0o7777)
                 },
                 measured_data_source: 25 << 8 | (i as u16 % 4 + 1),
+                recent_detections: (i % 8) as u8,
                 ..t
             }
         })
@@ -300,6 +301,11 @@ fn tshark_decodes_our_cat062_identification_ages_and_measured_information() {
         "asterix.062_340_TYP_SIM",
         "asterix.062_340_MDC_V",
         "asterix.062_340_MDA_V",
+        "asterix.062_080_PSR",
+        "asterix.062_080_SSR",
+        "asterix.062_080_MDS",
+        "asterix.062_080_ADS",
+        "asterix.062_080_MON",
     ];
     let rows = decode(&pcap, &fields);
     assert_eq!(rows.len(), targets.len(), "one decoded packet per datagram");
@@ -380,6 +386,26 @@ fn tshark_decodes_our_cat062_identification_ages_and_measured_information() {
                 );
             }
         }
+        // I062/080: the kinds of detection that did not update the track within its scan
+        // period are set (ADS always: no ADS-B), MON for a one-radar track.
+        for (col, bit) in [
+            (16, Target::RECENT_PSR),
+            (17, Target::RECENT_SSR),
+            (18, Target::RECENT_MODE_S),
+        ] {
+            assert_eq!(
+                int(&row[col]) == 1,
+                t.recent_detections & bit == 0,
+                "{ctx}: {}",
+                fields[col]
+            );
+        }
+        assert_eq!(int(&row[19]), 1, "{ctx}: ADS");
+        assert_eq!(
+            int(&row[20]) == 1,
+            t.radar_mask.count_ones() <= 1,
+            "{ctx}: MON"
+        );
     }
 }
 

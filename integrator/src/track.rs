@@ -276,8 +276,9 @@ impl Track {
     }
 
     /// `target` with what the track reports besides its state (the newest plot's measured
-    /// information, callsign, update times: CAT062 I062/245, 290, 340).
-    pub fn reported(&self, target: boresight_wire::Target) -> boresight_wire::Target {
+    /// information, callsign, update times, the detection kinds within `scan_ns` of the
+    /// track's time, the window of [`Track::radar_mask`]: CAT062 I062/245, 290, 340, 080).
+    pub fn reported(&self, target: boresight_wire::Target, scan_ns: i64) -> boresight_wire::Target {
         use boresight_wire::Target as T;
         let r = &self.newest.report;
         let typ = match (r.psr, r.ssr, r.mode_s) {
@@ -307,7 +308,12 @@ impl Track {
                 0
             };
         let t = &self.reports;
+        let from = self.state.t_utc_ns().saturating_sub(scan_ns);
+        let recent = |last_utc_ns: i64, bit: u8| if last_utc_ns > from { bit } else { 0 };
         T {
+            recent_detections: recent(t.last_psr_utc_ns, T::RECENT_PSR)
+                | recent(t.last_ssr_utc_ns, T::RECENT_SSR)
+                | recent(t.last_mode_s_utc_ns, T::RECENT_MODE_S),
             measured_flight_level_qfl: r.flight_level_qfl.unwrap_or(0),
             measured_mode_3a: self
                 .newest

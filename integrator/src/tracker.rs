@@ -948,7 +948,7 @@ impl Tracker {
                 .identity()
                 .mode_3a
                 .map_or(0, |c| Target::MODE_3A_PRESENT | (c & 0x0FFF)),
-            ..track.reported(Target::default())
+            ..track.reported(Target::default(), scan_ns)
         }
     }
 }

@@ -104,6 +104,11 @@ pub struct Plot {
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
 // v3 (120 bytes) added `callsign` and `data_source`; v2 was 104.
 const _: () = assert!(std::mem::size_of::<Plot>() == 120 && std::mem::align_of::<Plot>() == 8);
+const _: () = assert!(
+    std::mem::offset_of!(Plot, flags) == 100
+        && std::mem::offset_of!(Plot, callsign) == 104
+        && std::mem::offset_of!(Plot, data_source) == 112
+);
 
 /// The layout version in the plot's type name (`boresight::Plot::v3`).
 pub const PLOT_LAYOUT_VERSION: u32 = 3;

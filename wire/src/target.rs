@@ -75,7 +75,10 @@ pub struct Target {
     /// PSR, 5 Mode S roll-call, 7 Mode S roll-call + PSR) in bits 0-2, and the
     /// `MEASURED_*` bits.
     pub measured_flags: u8,
-    pub _reserved2: u8,
+    /// The detection kinds ([`Target::RECENT_PSR`], [`Target::RECENT_SSR`],
+    /// [`Target::RECENT_MODE_S`]) that updated the track within its scan period, the window
+    /// of `radar_mask` (I062/080 PSR, SSR, MDS).
+    pub recent_detections: u8,
     /// Time of the track's first plot, UTC ns (track age, I062/290 TRK).
     pub started_utc_ns: i64,
     /// Measurement time of the newest plot with a primary (PSR), a secondary (SSR or Mode S)
@@ -99,6 +102,21 @@ pub struct Target {
 // v3 (248 bytes) added the measured information, callsign and update times; v2 (184 bytes)
 // added `mode_3a`; v1 was 176.
 const _: () = assert!(std::mem::size_of::<Target>() == 248 && std::mem::align_of::<Target>() == 8);
+const _: () = assert!(
+    std::mem::offset_of!(Target, mode_3a) == 176
+        && std::mem::offset_of!(Target, measured_flight_level_qfl) == 178
+        && std::mem::offset_of!(Target, measured_mode_3a) == 180
+        && std::mem::offset_of!(Target, measured_flags) == 182
+        && std::mem::offset_of!(Target, recent_detections) == 183
+        && std::mem::offset_of!(Target, started_utc_ns) == 184
+        && std::mem::offset_of!(Target, last_psr_utc_ns) == 192
+        && std::mem::offset_of!(Target, last_ssr_utc_ns) == 200
+        && std::mem::offset_of!(Target, last_mode_s_utc_ns) == 208
+        && std::mem::offset_of!(Target, measured_slant_range_m) == 216
+        && std::mem::offset_of!(Target, measured_azimuth_rad) == 224
+        && std::mem::offset_of!(Target, callsign) == 232
+        && std::mem::offset_of!(Target, measured_data_source) == 240
+);
 
 /// The layout version in the target's type name (`boresight::Target::v3`).
 pub const TARGET_LAYOUT_VERSION: u32 = 3;
@@ -129,7 +147,7 @@ impl Default for Target {
             measured_flight_level_qfl: 0,
             measured_mode_3a: 0,
             measured_flags: 0,
-            _reserved2: 0,
+            recent_detections: 0,
             started_utc_ns: 0,
             last_psr_utc_ns: 0,
             last_ssr_utc_ns: 0,
@@ -168,6 +186,10 @@ pub enum TargetRejection {
     NonFinite,
     #[error("track id 0 or unknown status")]
     BadIdentity,
+    /// v3 report fields: unknown `measured_flags` / `recent_detections` bits, a callsign
+    /// outside A-Z, 0-9, space, or a measured position that is not finite.
+    #[error("unknown report flag bits, a bad callsign or a non-finite measured position")]
+    BadReport,
 }
 
 impl Target {
@@ -183,6 +205,12 @@ impl Target {
     pub const MEASURED_DATA_SOURCE: u8 = 1 << 5;
     /// `measured_flags`: the newest plot was simulated.
     pub const MEASURED_SIMULATED: u8 = 1 << 6;
+    /// `recent_detections`: a primary (PSR) plot updated the track within its scan period.
+    pub const RECENT_PSR: u8 = 1 << 0;
+    /// `recent_detections`: a secondary (SSR or Mode S) plot did.
+    pub const RECENT_SSR: u8 = 1 << 1;
+    /// `recent_detections`: a Mode S plot did.
+    pub const RECENT_MODE_S: u8 = 1 << 2;
 
     /// The track's aircraft identification, trailing spaces removed, if it has one.
     pub fn callsign_text(&self) -> Option<&str> {
@@ -211,6 +239,21 @@ impl Target {
         if !finite {
             return Err(TargetRejection::NonFinite);
         }
+        let known_measured = Self::MEASURED_TYP_MASK
+            | Self::MEASURED_POSITION
+            | Self::MEASURED_FLIGHT_LEVEL
+            | Self::MEASURED_DATA_SOURCE
+            | Self::MEASURED_SIMULATED;
+        let known_recent = Self::RECENT_PSR | Self::RECENT_SSR | Self::RECENT_MODE_S;
+        let position_ok = self.measured_flags & Self::MEASURED_POSITION == 0
+            || (self.measured_slant_range_m.is_finite() && self.measured_azimuth_rad.is_finite());
+        if self.measured_flags & !known_measured != 0
+            || self.recent_detections & !known_recent != 0
+            || (self.callsign != [0; 8] && !crate::plot::is_valid_callsign(&self.callsign))
+            || !position_ok
+        {
+            return Err(TargetRejection::BadReport);
+        }
         Ok(())
     }
 }
@@ -234,3 +277,48 @@ pub struct TargetsReady {
 // Wire layout: the Pod derive proves there is no padding; size and alignment are the contract.
 const _: () =
     assert!(std::mem::size_of::<TargetsReady>() == 8 && std::mem::align_of::<TargetsReady>() == 8);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn good() -> Target {
+        Target {
+            track_id: 7,
+            status: TargetStatus::Confirmed as u8,
+            callsign: *b"DLH4AB  ",
+            measured_flags: 5 | Target::MEASURED_POSITION | Target::MEASURED_FLIGHT_LEVEL,
+            recent_detections: Target::RECENT_SSR | Target::RECENT_MODE_S,
+            measured_slant_range_m: 40_000.0,
+            measured_azimuth_rad: 1.0,
+            ..Target::default()
+        }
+    }
+
+    #[test]
+    fn v3_report_fields_are_validated() {
+        assert_eq!(good().validate(), Ok(()));
+        type Defect = fn(&mut Target);
+        let defects: [(Defect, TargetRejection); 6] = [
+            (|t| t.track_id = 0, TargetRejection::BadIdentity),
+            (|t| t.vx_mps = f64::NAN, TargetRejection::NonFinite),
+            (|t| t.callsign = *b"dlh4ab  ", TargetRejection::BadReport),
+            (|t| t.measured_flags |= 0x80, TargetRejection::BadReport),
+            (|t| t.recent_detections |= 0x08, TargetRejection::BadReport),
+            (
+                |t| t.measured_azimuth_rad = f64::INFINITY,
+                TargetRejection::BadReport,
+            ),
+        ];
+        for (defect, why) in defects {
+            let mut t = good();
+            defect(&mut t);
+            assert_eq!(t.validate(), Err(why), "{t:?}");
+        }
+        // Without MEASURED_POSITION the measured position is not looked at.
+        let mut t = good();
+        t.measured_flags &= !Target::MEASURED_POSITION;
+        t.measured_slant_range_m = f64::NAN;
+        assert_eq!(t.validate(), Ok(()));
+    }
+}

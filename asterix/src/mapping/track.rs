@@ -8,7 +8,7 @@
 //! | `x_m`, `y_m` | I062/100 system-plane x / y (0.5 m) |
 //! | `vx_mps`, `vy_mps` | I062/185 (0.25 m/s) |
 //! | `track_id` mod 2¹⁶ | I062/040 track number ([`TRACK_NUMBER_MODULUS`]) |
-//! | `status`, `radar_mask`, `newest_plot_truth_id` | I062/080 (below) |
+//! | `status`, `radar_mask`, `recent_detections`, `newest_plot_truth_id` | I062/080 (below) |
 //! | `altitude_m` back to flight level | I062/136 measured flight level (1/4 FL), when known and credible |
 //! | `mode_s_address` | I062/380 subfield ADR, when known |
 //! | `mode_3a` (newest plot's code) | I062/060 Mode 3/A, when known |
@@ -23,12 +23,18 @@
 //! when unknown) with SIM for simulated plots. HEIGHT is never sent (no 3-D radar feeds
 //! boresight). Each subfield only when the plot had it; the item only when one is there.
 //!
-//! I062/080 track status: CNF (tentative) set for [`TargetStatus::Tentative`], clear for
-//! confirmed and deleted; a [`TargetStatus::Deleted`] update also sets TSE (last message for
-//! this track) in the first extension. MON (mono-sensor track) is set when at most one radar
-//! contributed over the last scan (the standard's meaning: 1 = monosensor, 0 = multisensor); SIM (first extension) when the track is made of
-//! simulated plots. SRC (source of calculated altitude) is 0 (no source): boresight sends no
-//! calculated altitude (I062/130, I062/135), only the measured flight level.
+//! I062/080 track status says which sensors and kinds of detection contributed: MON
+//! (mono-sensor track) is set when at most one radar contributed within the track's scan
+//! period (`radar_mask`; the standard's meaning: 1 = monosensor, 0 = multisensor); the third
+//! extension's PSR, SSR and MDS ("age of the last update higher than threshold") are set for
+//! each kind of detection that did not update the track within that period
+//! (`recent_detections`), ADS always (boresight fuses no ADS-B), CST, SUC and AAC never.
+//! CNF (tentative) is set for [`TargetStatus::Tentative`], clear for confirmed and deleted; a
+//! [`TargetStatus::Deleted`] update also sets TSE (last message for this track) in the first
+//! extension, SIM there when the track is made of simulated plots. The second extension
+//! (AMA, Mode 4/5, military) is all clear. SRC (source of calculated altitude) is 0 (no
+//! source): boresight sends no calculated altitude (I062/130, I062/135), only the measured
+//! flight level. Which radar sent the newest plot is I062/340 SID.
 //!
 //! I062/060 Mode 3/A carries the track's newest plot's code (V = 0, G = 0, CH = 0).
 
@@ -99,11 +105,18 @@ pub fn cat062_from_target(
 
     let sim = target.newest_plot_truth_id != 0;
     let deleted = status == TargetStatus::Deleted;
-    let extensions = if sim || deleted {
-        vec![u8::from(sim) << 6 | u8::from(deleted) << 5]
-    } else {
-        Vec::new()
-    };
+    // Third extension: a kind of detection that did not update the track within its scan
+    // period is "age higher than threshold" (PSR, SSR, MDS); boresight fuses no ADS-B, so
+    // ADS is always set. CST, SUC, AAC clear.
+    let stale = |bit: u8| target.recent_detections & bit == 0;
+    let extensions = vec![
+        u8::from(sim) << 6 | u8::from(deleted) << 5,
+        0,
+        u8::from(stale(Target::RECENT_PSR)) << 5
+            | u8::from(stale(Target::RECENT_SSR)) << 4
+            | u8::from(stale(Target::RECENT_MODE_S)) << 3
+            | 1 << 2,
+    ];
     // MON = 1: a mono-sensor track (one radar over the last scan), 0: multi-sensor.
     let track_status = TrackStatus {
         mon: target.radar_mask.count_ones() <= 1,
