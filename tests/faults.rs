@@ -1183,7 +1183,6 @@ fn forged_values_in_shared_memory_are_refused_counted_and_no_radar_is_lost() {
     let out = integrator.finish(Duration::from_secs(120));
     std::mem::forget(guard);
     drop(publishers);
-    drop(new_publisher);
     drop(corrections);
     drop(c_notifier);
     drop(notifier);
@@ -1353,7 +1352,8 @@ fn roles_started_by_hand_with_their_defaults_on_recordings_lose_nothing() {
         .iter()
         .map(|o| {
             let r = json(&o.stdout);
-            r["publisher"]["plots_published"]
+            // The feed's report has the publisher's figures flattened beside `source`.
+            r["plots_published"]
                 .as_u64()
                 .unwrap_or_else(|| panic!("{r}"))
         })
