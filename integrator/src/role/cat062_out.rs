@@ -684,6 +684,11 @@ mod tests {
         assert_eq!(t.last_psr_utc_ns, newest.measured_utc_ns);
         assert_eq!(t.last_ssr_utc_ns, newest.measured_utc_ns - 2_000_000_000);
         assert_eq!(t.last_mode_s_utc_ns, t.last_ssr_utc_ns);
+        // Radar 1's Mode S plot 2 s before, within the 4 s scan: all three kinds are recent.
+        assert_eq!(
+            t.recent_detections,
+            Target::RECENT_PSR | Target::RECENT_SSR | Target::RECENT_MODE_S
+        );
         let plane = Stereographic::new(Geodetic::from_degrees(
             origin.lat_deg,
             origin.lon_deg,
@@ -719,10 +724,12 @@ mod tests {
         assert_eq!(m.mdc.map(|c| c.quarter_fl), Some(fl_qfl));
         assert_eq!(m.mda, None, "the newest plot (PSR only) had no Mode 3/A");
         assert_eq!(m.typ.map(|t| t.typ), Some(1), "single PSR detection");
+        let status = rec.track_status.as_ref().expect("I062/080");
+        assert!(!status.mon, "two radars");
         assert_eq!(
-            rec.track_status.as_ref().map(|s| s.mon),
-            Some(false),
-            "two radars"
+            (status.psr(), status.ssr(), status.mds(), status.ads()),
+            (Some(false), Some(false), Some(false), Some(true)),
+            "PSR, SSR and Mode S within the scan, no ADS-B"
         );
         assert_eq!(rec.mode_3a.map(|m| m.code), Some(0o1234));
         assert_eq!(
