@@ -168,6 +168,87 @@ fn a_recorded_capture_replays_through_the_pipeline() {
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
+/// Captures as they come: the recorded sample's datagrams again, sent over IPv6 and split
+/// into 16-octet fragments that arrive last first, in a pcapng, plus a copy of one datagram
+/// whose second fragment never arrived. The pipeline takes every plot of the sample, and
+/// the broken copy is one counted rejection, not a plot.
+#[test]
+fn a_capture_of_ipv6_fragments_replays_like_the_recording() {
+    use boresight_asterix::capture::{ipv6_fragment_frames, link_type, PcapngWriter};
+    let dir = scratch("pcap6");
+    let sample = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/asterix/tests/data/sample.pcap"
+    );
+    let datagrams: Vec<_> = boresight_asterix::capture::read_udp_datagrams(sample)
+        .expect("sample")
+        .filter_map(Result::ok)
+        .collect();
+    assert_eq!(datagrams.len(), 44, "the sample's UDP datagrams");
+    let src: std::net::SocketAddrV6 = "[fd00::147:25]:40000".parse().expect("src");
+    let dst: std::net::SocketAddrV6 = "[ff15::48]:8600".parse().expect("dst");
+    let mut w = PcapngWriter::new(Vec::new(), link_type::ETHERNET as u16).expect("pcapng");
+    let mut fragments = 0;
+    for (i, d) in datagrams.iter().enumerate() {
+        let mut frames = ipv6_fragment_frames(src, dst, &d.payload, 16, i as u32 + 1);
+        fragments += frames.len();
+        frames.reverse();
+        for f in &frames {
+            w.write_packet(d.t_ns.expect("time"), f).expect("packet");
+        }
+    }
+    let last = datagrams.last().expect("a datagram");
+    let mut broken = ipv6_fragment_frames(src, dst, &datagrams[0].payload, 16, 9_999);
+    assert!(broken.len() >= 3, "the copy needs a middle fragment");
+    broken.remove(1);
+    for f in &broken {
+        w.write_packet(last.t_ns.expect("time"), f).expect("packet");
+    }
+    let capture = dir.join("sample6.pcapng");
+    std::fs::write(&capture, w.into_inner()).expect("write capture");
+    assert!(fragments > 2 * datagrams.len(), "{fragments} fragments");
+    let deploy = write(
+        &dir,
+        "deploy.toml",
+        &format!(
+            "[[radar]]\nid = 1\nname = \"recorded\"\nsac = 147\nsic = 25\nlat_deg = 46.0\nlon_deg = 14.5\nalt_m = 300.0\n\
+             sigma_range_m = 60.0\nsigma_azimuth_deg = 0.08\nsource = \"pcap:{}\"\n",
+            capture.display()
+        ),
+    );
+    let pfx = prefix("pcap6");
+    let out = run(
+        &[
+            "run",
+            "--config",
+            deploy.to_str().expect("path"),
+            "--json",
+            "--prefix",
+            &pfx,
+        ],
+        Duration::from_secs(60),
+    );
+    sweep(&pfx);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&out.stdout);
+    // The same 18 CAT048 plots of 147/25 as the IPv4 recording.
+    assert_eq!(r["plots"]["published"].as_u64(), Some(18), "{r}");
+    assert_eq!(r["plots"]["lost"].as_u64(), Some(0), "{r}");
+    // Every datagram of the sample reassembled; the copy without its middle counted.
+    let source = &r["processes"]["publishers"][0]["source"];
+    assert_eq!(source["datagrams"].as_u64(), Some(44), "{source}");
+    assert_eq!(source["cat048_records"].as_u64(), Some(18), "{source}");
+    assert_eq!(
+        source["rejected"]["capture.incomplete_datagram"].as_u64(),
+        Some(1),
+        "{source}"
+    );
+}
+
 #[test]
 fn fused_targets_go_out_as_cat062() {
     let dir = scratch("cat062");
