@@ -90,11 +90,14 @@ fn read(file: &[u8]) -> Vec<Result<UdpDatagram, CaptureError>> {
     CaptureReader::new(file).expect("header").udp().collect()
 }
 
+/// A datagram that must come out: its source and the track numbers of its records.
+type Expected = (SocketAddr, Vec<u16>);
+
 /// The capture of the test: a whole IPv4 datagram, an IPv6 one, a CAT048 datagram in
 /// IPv4 fragments in order, one in IPv4 fragments out of order (last first, one
 /// duplicated), one in IPv6 fragments out of order, and one whose middle fragment is
 /// missing. Returns the frames and the track numbers of each datagram that must come out.
-fn capture() -> (Vec<Vec<u8>>, Vec<(SocketAddr, Vec<u16>)>) {
+fn capture() -> (Vec<Vec<u8>>, Vec<Expected>) {
     let src4 = v4("10.0.0.1:40000");
     let dst4 = v4("239.255.0.48:8600");
     let src6 = v6("[fd00::1]:40000");

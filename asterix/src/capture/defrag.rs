@@ -151,7 +151,7 @@ impl Reassembler {
         });
         let end = f.offset + f.data.len();
         // A fragment that is not the last must carry a multiple of 8 octets (RFC 791/8200).
-        let mut bad = end > MAX_REASSEMBLED_OCTETS || (f.more && f.data.len() % 8 != 0);
+        let mut bad = end > MAX_REASSEMBLED_OCTETS || (f.more && !f.data.len().is_multiple_of(8));
         if !f.more {
             bad |= p.end.is_some_and(|e| e != end);
             p.end = Some(end);
