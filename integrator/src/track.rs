@@ -1,6 +1,7 @@
 //! One system track: its filter state, the plots it holds over the out-of-sequence window, and
 //! its bookkeeping (confirmation, identity, altitude).
 
+use crate::height::HeightFromRanges;
 use crate::identity::TrackIdentity;
 use crate::initiator::{Confirmation, Initiator, MofN};
 use crate::predictor::Predictor;
@@ -72,6 +73,8 @@ pub(crate) struct Track {
     /// What the target repeats for CAT062 (I062/245, 290): the first plot's time, the
     /// newest PSR / SSR / Mode S plot's times, the newest callsign with its time.
     reports: ReportTimes,
+    /// Without a flight level: the height its radars' slant ranges agree on.
+    pub height_from_ranges: HeightFromRanges,
     /// The cheap gating bound of `state` ([`crate::prefilter`]); the tracker refreshes it
     /// at every change of state.
     pub bound: GateBounds,
@@ -107,6 +110,7 @@ impl Track {
                 started_utc_ns: m.t_utc_ns,
                 ..ReportTimes::default()
             },
+            height_from_ranges: HeightFromRanges::default(),
             bound: GateBounds {
                 current: MotionBound::of(&state),
                 previous: None,
