@@ -237,6 +237,7 @@ mod tests {
                 bias_sigma_rad: 0.0,
                 range_bias_sigma_m: 0.0,
             },
+            report: Default::default(),
         };
         Measurement {
             z: Vector2::zeros(),
