@@ -208,11 +208,24 @@ fn central_and_source_correction_give_the_same_fused_output() {
     }
     assert_eq!(a.len(), b.len());
     assert!(a.len() > 1_000);
-    // Everything but the wall-clock publish time of the newest plot (latency bookkeeping).
+    // Everything but the wall-clock publish time of the newest plot (latency bookkeeping)
+    // and the measured position before correction (I062/340): M7b's plot carries the
+    // corrected values and the correction applied, so its raw azimuth and range are
+    // reconstructed (corrected − applied) and may differ from M7a's in the last bit.
     let fused_part = |t: &Target| Target {
         newest_plot_published_mono_ns: 0,
+        measured_azimuth_rad: 0.0,
+        measured_slant_range_m: 0.0,
         ..*t
     };
+    let close = |p: f64, q: f64, tol: f64| (p.is_nan() && q.is_nan()) || (p - q).abs() < tol;
+    for (x, y) in a.iter().zip(&b) {
+        assert!(
+            close(x.measured_azimuth_rad, y.measured_azimuth_rad, 1e-12)
+                && close(x.measured_slant_range_m, y.measured_slant_range_m, 1e-6),
+            "measured position: M7a {x:?}\nM7b {y:?}"
+        );
+    }
     let differing = a
         .iter()
         .zip(&b)
