@@ -207,7 +207,24 @@ fn m7a_and_m7b_give_the_same_fused_output() {
         })
         .collect();
     let (source, st_b) = run(&s, TrackerConfig::corrected_tight_gate(), &at_source, &t);
-    assert_eq!(central, source);
+    // Bit for bit, but for the measured position before correction (I062/340): an M7b plot
+    // carries the corrected values and the correction applied, so its raw azimuth and range
+    // are reconstructed (corrected − applied) and may differ in the last bit.
+    let fused_part = |t: &Target| Target {
+        measured_azimuth_rad: 0.0,
+        measured_slant_range_m: 0.0,
+        ..*t
+    };
+    assert_eq!(central.len(), source.len());
+    for (a, b) in central.iter().zip(&source) {
+        assert_eq!(fused_part(a), fused_part(b));
+        let close = |p: f64, q: f64, tol: f64| (p.is_nan() && q.is_nan()) || (p - q).abs() < tol;
+        assert!(
+            close(a.measured_azimuth_rad, b.measured_azimuth_rad, 1e-12)
+                && close(a.measured_slant_range_m, b.measured_slant_range_m, 1e-6),
+            "{a:?} {b:?}"
+        );
+    }
     assert_eq!(st_b.plots_corrected_at_source, st_b.plots_received);
     assert_eq!(st_a.plots_associated, st_b.plots_associated);
     // The baseline replayed on M7b plots sees the measured azimuths again.

@@ -536,6 +536,16 @@ mod tests {
             sh("b", "exit 5"),
             sh("c", "exec sleep 60"),
         ];
+        // b exits by itself: give it the time to, so that the stop finds it gone (on a
+        // loaded machine the shell may not even have run yet; then the stop's SIGTERM wins).
+        let start = std::time::Instant::now();
+        let stat = format!("/proc/{}/stat", all[1].pid());
+        while !std::fs::read_to_string(&stat).is_ok_and(|s| s.contains(") Z ")) {
+            if start.elapsed() > Duration::from_secs(10) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
         stop_all(&mut all, Duration::from_secs(60));
         let exits: Vec<Exit> = all.iter_mut().map(|p| p.reap()).collect();
         assert_eq!(exits[0].signal(), Some(libc::SIGTERM));

@@ -102,7 +102,14 @@ fn same_plot(p: &Plot, q: &Plot) {
         "time {p:?} {q:?}"
     );
     // What CAT048 carries is exact; the truth id is not carried.
-    assert_eq!(q.flags, p.flags & !PlotFlags::SIMULATED);
+    // The received plot also carries the SAC/SIC it came with (I048/010; the emitter's
+    // SAC 25, SIC = radar id), which a simulated plot has no use for.
+    assert_eq!(
+        q.flags & !PlotFlags::DATA_SOURCE_VALID,
+        p.flags & !PlotFlags::SIMULATED
+    );
+    assert!(q.has(PlotFlags::DATA_SOURCE_VALID), "{q:?}");
+    assert_eq!(q.data_source, (25 << 8) | p.radar_id, "{q:?}");
     assert_eq!((q.truth_id, q.correction_epoch), (0, 0));
     assert_eq!(
         (
