@@ -1300,6 +1300,62 @@ fn a_shared_memory_too_small_is_one_clear_error_not_a_sigbus() {
     }
 }
 
+/// The table's row "InternalError for a user without /dev/shm access": in a mount namespace
+/// whose /dev/shm is root's alone (tmpfs, mode 0700), each role run as another user
+/// (`nobody`, through setpriv) says in one line that /dev/shm is not usable by this user,
+/// exits 1, and neither panics nor dies by a signal.
+#[test]
+fn a_user_without_access_to_dev_shm_gets_one_clear_error() {
+    use std::os::unix::fs::PermissionsExt;
+    use std::os::unix::process::ExitStatusExt;
+    let dir = scratch("noshmaccess");
+    // `nobody` must reach the binary: a copy in a directory anyone may enter.
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+    let exe = dir.join("boresight");
+    std::fs::copy(bin(), &exe).expect("copy the binary");
+    std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+    for role in [
+        vec!["demo", "--quiet"],
+        vec!["integrator"],
+        vec!["publisher", "--radar", "1"],
+        vec!["calibrator"],
+    ] {
+        let pfx = prefix("noshm");
+        let command = format!(
+            "mount -t tmpfs -o size=64m,mode=0700 tmpfs /dev/shm && exec setpriv --reuid=65534 \
+             --regid=65534 --clear-groups {} {} --prefix {pfx}",
+            exe.display(),
+            role.join(" ")
+        );
+        let child = Command::new("unshare")
+            .args(["--mount", "--propagation", "private", "sh", "-c", &command])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("unshare (util-linux) runs the binary in a mount namespace");
+        let out = Collecting::new(child).finish(Duration::from_secs(60));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !stderr.contains("mount:")
+                && !stderr.contains("unshare:")
+                && !stderr.contains("setpriv:"),
+            "the test needs a mount namespace and setpriv (root): {stderr}"
+        );
+        assert_eq!(out.status.signal(), None, "{role:?}: {stderr}");
+        assert_eq!(out.status.code(), Some(1), "{role:?}: {stderr}");
+        assert!(
+            stderr.contains("/dev/shm is not usable for shared memory by this user"),
+            "{role:?}: {stderr}"
+        );
+        assert!(
+            !stderr.contains("panicked") && !stderr.contains("InternalError"),
+            "{role:?}: {stderr}"
+        );
+        assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    }
+}
+
 // ---------------------------------------------------------------- defaults that are safe
 
 /// The table's row "the roles started by hand with their defaults on three recordings":
