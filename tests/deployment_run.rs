@@ -240,7 +240,13 @@ fn a_radar_that_stops_for_good_is_silent_in_the_report_and_exits_3() {
     for s in silences {
         let id = s["radar_id"].as_u64().expect("id") as u16;
         if id == stopped {
-            assert_eq!(s["periods"].as_u64(), Some(1), "{s}");
+            // Once for good; on a loaded machine its head may also start late enough to
+            // count a silence before its first plot (a radar that never sent counts from
+            // the first plot of any radar): measured 1, and 2 in some loaded runs.
+            assert!(
+                s["periods"].as_u64().is_some_and(|n| (1..=2).contains(&n)),
+                "{s}"
+            );
             assert_eq!(s["silent_at_end"], true, "{s}");
             // Stopped after ~2 s of 10 (60 of 300 s of measurement time): silent ≥ 150 s.
             assert!(s["silent_s"].as_f64().expect("silent_s") > 150.0, "{s}");

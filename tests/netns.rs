@@ -274,7 +274,13 @@ fn deployment(scenario: &Scenario, iface: Ipv4Addr, output: &str, sic: u8) -> St
             &format!("\"udp://239.255.1.{id}:8600?iface={iface}\""),
         );
     }
-    text + &format!("\n[output]\ncat062 = \"{output}\"\nsac = 25\nsic = {sic}\n")
+    // A hot standby fuses in measurement-time order behind the radars' watermarks
+    // (deterministic), not as the datagrams happen to wake its loop: live, the two hosts'
+    // batches differ under load and so, now and then, do their track numbers (measured on a
+    // loaded machine: 71 % of records matched live).
+    text + &format!(
+        "\n[output]\ncat062 = \"{output}\"\nsac = 25\nsic = {sic}\n\n[integrator]\nmode = \"deterministic\"\n"
+    )
 }
 
 /// Namespaces, or the reason they cannot be made (a failure unless skipping was asked for).

@@ -101,3 +101,41 @@ fn a_stream_far_from_the_feed_s_clock_keeps_every_plot() {
         assert_eq!(src.stats().time_backwards, 0);
     }
 }
+
+/// A north marker of radar 1 at `t_ns` (CAT034, I034/030).
+fn north_marker(t_ns: i64) -> Vec<u8> {
+    let tod = boresight_asterix::mapping::time_of_day_from_utc_ns(t_ns);
+    let rec = boresight_asterix::mapping::cat034_north_marker(1, 1, tod);
+    encode_datagram(&[Block::Cat034(vec![rec])]).expect("encode")
+}
+
+#[test]
+fn a_first_north_marker_6_h_off_does_not_lock_the_radar_out() {
+    // Before any plot a north marker 6 h later than the truth (a garbage time of day) would
+    // have become the radar's newest time: every good plot after it behind the watermark.
+    for live in [true, false] {
+        for off_ns in [SIX_HOURS_NS, -SIX_HOURS_NS] {
+            let cfg = SourceConfig {
+                reference_utc_ns: (!live).then_some(T0_NS),
+                ..SourceConfig::new(1, 1, 1)
+            };
+            let mut src = AsterixSource::new(cfg);
+            let capture = |t: i64| live.then_some(t);
+            let mut out: Vec<Batch> = Vec::new();
+            out.extend(src.push_datagram(&north_marker(T0_NS + off_ns), capture(T0_NS)));
+            for k in 1..=20 {
+                let t = T0_NS + i64::from(k) * SCAN_NS;
+                out.extend(src.push_datagram(&datagram(t, k), capture(t)));
+                out.extend(src.push_datagram(&north_marker(t + 1_000_000_000), capture(t)));
+            }
+            out.extend(src.finish());
+            let s = src.stats();
+            let plots: Vec<Plot> = out.iter().flat_map(|b| b.plots.clone()).collect();
+            assert_eq!(plots.len(), 20, "live {live}, off {off_ns}: {s:?}");
+            assert_eq!(s.time_backwards, 0, "{s:?}");
+            assert_eq!(s.service_unanchored, 1, "{s:?}");
+            // The first is counted as not anchored, the 20 after it as north markers.
+            assert_eq!(s.north_markers, 20, "{s:?}");
+        }
+    }
+}

@@ -125,6 +125,9 @@ pub struct SourceStats {
     pub sector_crossings: u64,
     /// CAT034 messages of other types (not used).
     pub service_other: u64,
+    /// North markers and sector crossings that came before any plot, far from the feed's
+    /// clock: not taken as the stream's time (they could lock the radar out); no batch.
+    pub service_unanchored: u64,
     /// Plots given out, and batches.
     pub plots: u64,
     pub batches: u64,

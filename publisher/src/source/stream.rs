@@ -246,14 +246,11 @@ impl AsterixSource {
         // radar's horizon and every good plot after it fall behind the watermark
         // (`time_backwards`): the radar locked out. A first time near the clock is taken at
         // once (the batches of a live feed stay one for one).
-        let unanchored = self.latest_ns.is_none() && {
-            let anchor = self
-                .cfg
-                .reference_utc_ns
-                .or(capture_utc_ns)
-                .unwrap_or_else(super::input::now_utc_ns);
-            plot.measured_utc_ns.abs_diff(anchor) > MAX_TIME_JUMP_NS as u64
-        };
+        let unanchored = self.latest_ns.is_none()
+            && plot
+                .measured_utc_ns
+                .abs_diff(self.anchor_utc_ns(capture_utc_ns))
+                > MAX_TIME_JUMP_NS as u64;
         if far_ahead || unanchored {
             self.hold_jump(plot, trial);
             return;
@@ -374,6 +371,19 @@ impl AsterixSource {
                 );
                 return false;
             }
+            Ok(t)
+                if self.latest_ns.is_none()
+                    && self.jump_held.is_empty()
+                    && t.abs_diff(self.anchor_utc_ns(capture_utc_ns)) > MAX_TIME_JUMP_NS as u64 =>
+            {
+                // A stream's first time from a service message, far from the feed's clock and
+                // with no plot to confirm it: not the radar's newest time nor its clock (a bad
+                // one, later than the truth, would put every good plot behind the watermark:
+                // the radar locked out, as a first plot's would). The plots anchor the
+                // stream; this boundary gives no batch.
+                self.stats.service_unanchored += 1;
+                return false;
+            }
             Ok(t) => {
                 // The stream's first plots, held for being far from the feed's clock: a
                 // service time near them confirms them, one far from them condemns them.
@@ -409,6 +419,15 @@ impl AsterixSource {
         }
         self.latest_ns = Some(self.latest_ns.map_or(t, |l| l.max(t)));
         true
+    }
+
+    /// The feed's clock a stream's first time is checked against: the recording's date,
+    /// else the capture time, else now.
+    fn anchor_utc_ns(&self, capture_utc_ns: Option<i64>) -> i64 {
+        self.cfg
+            .reference_utc_ns
+            .or(capture_utc_ns)
+            .unwrap_or_else(super::input::now_utc_ns)
     }
 
     /// Gives out the plots at or before the horizon, with the horizon as the watermark:
