@@ -260,7 +260,8 @@ fn a_radar_that_stops_for_good_is_silent_in_the_report_and_exits_3() {
         .lines()
         .filter(|l| l.contains(&format!("radar {stopped} (")) && l.contains("is silent"))
         .collect();
-    assert_eq!(silent_lines.len(), 1, "{stderr}");
+    // Once, or twice with the start-up silence above (its plots then came late, in a burst).
+    assert!((1..=2).contains(&silent_lines.len()), "{stderr}");
     assert!(silent_lines[0].starts_with("[integrator] "), "{stderr}");
     assert!(
         stderr.contains(&format!("radar {stopped} (")) && stderr.contains("never came back"),

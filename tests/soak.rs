@@ -42,8 +42,9 @@ const PADDING_CATEGORY: u8 = 240;
 /// Datagrams a loss-free feed sends before it waits for the socket's queue to empty.
 const BURST_DATAGRAMS: usize = 25;
 /// How long a live run goes on (its publishers stop after it); the sending takes a few
-/// seconds, so it has ended well before.
-const RUN_DURATION_S: f64 = 20.0;
+/// seconds, so it has ended well before (on the loaded CI machine it once took more than
+/// 20 s: the run ended first and the feed's socket was gone).
+const RUN_DURATION_S: f64 = 45.0;
 
 // ---------------------------------------------------------------- the radars' records
 
