@@ -192,7 +192,7 @@ fn sigterm_ends_a_live_run_with_143_and_a_bad_file_with_2() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("sicc"));
 }
 
-/// Issue 15's "a radar whose stream stops is a failure the report and the exit code show":
+/// A radar whose stream stops is a failure the report and the exit code show:
 /// three live feeds, radar 2's radar head stops after 2 s and never comes back. The others
 /// go on; the integrator logs radar 2 as silent, the report counts its silent period (still
 /// open at the end), and the run exits 3 (data lost). Every child's log line says whose it is.

@@ -1,10 +1,10 @@
-//! Issue 13's fusion goals, and issue 12's, through the whole pipeline: the real binary's
+//! The fusion goals on real plot streams, and registration's RMSE goal, through the whole pipeline: the real binary's
 //! `demo` (a publisher per radar, the calibrator with its joint estimator, the integrator,
 //! real processes and shared memory under this test's own prefix) on `scenarios/realistic.toml`
 //! at full length (15 minutes of traffic; each demo runs in seconds at `speed = 0`), and on
-//! the same scenario without false plots (issue 13's RMSE reference) and without the
-//! registration impairments of issue 12 (range offsets and gains, clock offsets, ISA and geoid,
-//! transponder delays; the plot impairments kept: issue 12's RMSE reference). The figures are
+//! the same scenario without false plots (the reference for the RMSE's price of false plots) and without
+//! the registration impairments (range offsets and gains, clock offsets, ISA and geoid,
+//! transponder delays; the plot impairments kept: the reference for the RMSE's price of registration). The figures are
 //! the demo's own `fusion.corrected_tight_gate` block (the evaluator of `src/evaluation.rs`:
 //! truth and position only, never the codes).
 
@@ -79,7 +79,7 @@ fn num(v: &serde_json::Value, key: &str) -> f64 {
 fn the_demo_on_the_realistic_scenario_meets_the_fusion_goals() {
     let realistic = demo_fusion("fg_realistic", &variant(&[]));
     let no_false = demo_fusion("fg_no_false", &variant(&[("false_plots_per_scan", "0.0")]));
-    // Issue 12's reference: its registration impairments off, the plots as they were.
+    // Registration's reference: its impairments off, the plots as they were.
     let registered = demo_fusion(
         "fg_registered",
         &variant(&[
@@ -92,7 +92,7 @@ fn the_demo_on_the_realistic_scenario_meets_the_fusion_goals() {
         ]),
     );
     let m = &realistic;
-    // Issue 13.
+    // The air picture: about one track per aircraft, little false track-time, no merges or splits.
     assert!(num(m, "confirmed_tracks_per_aircraft") <= 1.05, "{m}");
     assert!(num(m, "false_track_time_fraction") <= 0.005, "{m}");
     assert!(num(m, "completeness") >= 0.97, "{m}");
@@ -104,7 +104,7 @@ fn the_demo_on_the_realistic_scenario_meets_the_fusion_goals() {
         num(m, "rmse_m"),
         num(&no_false, "rmse_m")
     );
-    // Issue 12: split and false merge (above), RMSE within 15 % of no impairments: MISSED.
+    // Registration: split and false merge (above), RMSE within 15 % of no impairments: MISSED.
     // Measured (2026-12-24, dev-profile binary, two runs each) 66.9–68.6 m against 54.5 m
     // (1.23–1.26; docs/accuracy.md), with every flight level converted to geometric height
     // with the calibrator's atmosphere estimate and a heightless track's height learned from

@@ -1,4 +1,4 @@
-//! Live UDP faults through the real binary, and a short soak (issue 15, item 9): this test
+//! Live UDP faults through the real binary, and a short soak (every fault at once, the totals checked): this test
 //! is the radars' sender, feeding CAT048 over loopback into `boresight run --config` with
 //! `udp://` sources, while it pauses processes (SIGSTOP / SIGCONT), floods a feed and, in
 //! the soak, a third radar reads a damaged recording. Every test checks that the totals add

@@ -1,4 +1,4 @@
-//! Captures as they come (issue 14 item 6): IPv6 UDP, and datagrams split into IPv4
+//! Captures as sites record them: IPv6 UDP, and datagrams split into IPv4
 //! fragments or IPv6 fragment headers, in pcap and pcapng, in order or not, with a missing
 //! fragment counted (never a panic, never a wrong datagram). Where tshark is installed
 //! (scripts/test.sh installs it; the test fails without it, never skips) it reads the same

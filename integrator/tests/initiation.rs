@@ -354,7 +354,7 @@ fn the_realistic_scenario_gives_about_one_track_per_aircraft() {
     );
     // Measured 1.000 (60 tracks for 60 aircraft; 1.033 before the non-cooperative aircraft
     // 47's track learned its height from its radars' ranges), split 0.03 %, completeness
-    // 99.8 %. Issue 13's goal: ≤ 1.05.
+    // 99.8 %. The goal: ≤ 1.05 tracks per aircraft.
     assert!(m.confirmed_tracks_per_aircraft <= 1.05, "{m:?}");
     assert!(
         m.split_rate <= 0.005 && m.false_merge_rate <= 0.005,
