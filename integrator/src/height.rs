@@ -22,10 +22,7 @@
 
 use crate::measurement::{SiteModel, StereographicMeasurementModel};
 use crate::types::{Measurement, PlotPolar};
-use boresight_geo::Azimuth;
 use nalgebra::{Matrix2, Vector2};
-
-use crate::corrector::{AppliedCorrection, CorrectedPlot};
 
 /// Plots further apart than this are not paired: the velocity that moves the older one
 /// carries the track's uncertainty, and a turn in between bends the path.
@@ -144,16 +141,7 @@ fn pair_height(
     let site_b = sites.get(newer.radar_index)?;
     let dt = crate::types::dt_s(older.t_utc_ns, newer.t_utc_ns);
     let place = |site: &SiteModel, k: &Kept, h: f64| {
-        let plot = CorrectedPlot {
-            slant_range_m: k.polar.slant_range_m,
-            azimuth: Azimuth::from_radians(k.polar.azimuth_rad),
-            t_utc_ns: k.t_utc_ns,
-            bias_sigma_rad: k.polar.bias_sigma_rad,
-            range_bias_sigma_m: k.polar.range_bias_sigma_m,
-            applied: AppliedCorrection::None,
-            // Placed at the trial height, not converted.
-            atmosphere: None,
-        };
+        let plot = k.polar.at_given_height(k.t_utc_ns);
         model.measure_at_height(site, &plot, h, 0.0).ok()
     };
     // d(h): the newer placement less the older one carried forward.

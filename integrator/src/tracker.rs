@@ -43,7 +43,7 @@
 use crate::associator::Associator;
 use crate::clutter::{CellClutterEstimator, ClutterModel, FixedClutter};
 use crate::config::{ClutterConfig, ConfigError, InitiationConfig, TrackerConfig};
-use crate::corrector::{AppliedCorrection, CorrectedPlot, CorrectionTable, Corrector};
+use crate::corrector::{AppliedCorrection, CorrectionTable, Corrector};
 use crate::deleter::{Deleter, MissedScansDeleter, ScoreDeleter, TrackActivity};
 use crate::hypothesiser::{DistanceHypothesiser, Hypothesiser, TrackView};
 use crate::identity::CodeAid;
@@ -56,7 +56,7 @@ use crate::spatial_index::UniformGrid;
 use crate::track::{Filters, Sequencing, Track};
 use crate::types::{Measurement, PlotOrigin, PlotPolar, PlotReport};
 use crate::updater::ImmKalmanUpdater;
-use boresight_geo::{Azimuth, Geodetic, PlaneXy, Stereographic};
+use boresight_geo::{Geodetic, PlaneXy, Stereographic};
 use boresight_wire::{
     Plot, PlotFlags, PlotRejection, RadarSet, RadarSite, SystemOrigin, Target, TargetStatus,
     MAX_RADARS,
@@ -1029,17 +1029,7 @@ fn place_at_height(
     }
     let (h, sigma_h_m) = height?;
     let site = sites.get(m.origin.radar_index)?;
-    let p = m.origin.polar;
-    let corrected = CorrectedPlot {
-        slant_range_m: p.slant_range_m,
-        azimuth: Azimuth::from_radians(p.azimuth_rad),
-        t_utc_ns: m.t_utc_ns,
-        bias_sigma_rad: p.bias_sigma_rad,
-        range_bias_sigma_m: p.range_bias_sigma_m,
-        applied: AppliedCorrection::None,
-        // Placed at the given geometric height, not converted.
-        atmosphere: None,
-    };
+    let corrected = m.origin.polar.at_given_height(m.t_utc_ns);
     let placed = model
         .measure_at_height(site, &corrected, h, sigma_h_m)
         .ok()?;

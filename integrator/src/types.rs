@@ -106,6 +106,22 @@ pub struct PlotPolar {
     pub range_bias_sigma_m: f64,
 }
 
+impl PlotPolar {
+    /// The plot as the measurement model takes it, measured at `t_utc_ns`, to be placed at a
+    /// given geometric height: nothing more to correct or convert.
+    pub fn at_given_height(&self, t_utc_ns: i64) -> crate::corrector::CorrectedPlot {
+        crate::corrector::CorrectedPlot {
+            slant_range_m: self.slant_range_m,
+            azimuth: boresight_geo::Azimuth::from_radians(self.azimuth_rad),
+            t_utc_ns,
+            bias_sigma_rad: self.bias_sigma_rad,
+            range_bias_sigma_m: self.range_bias_sigma_m,
+            applied: crate::corrector::AppliedCorrection::None,
+            atmosphere: None,
+        }
+    }
+}
+
 /// Where a measurement came from: what the published [`Target`](boresight_wire::Target)
 /// repeats about its newest plot, and its codes (association aids, [`crate::identity`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
